@@ -1,0 +1,48 @@
+cmake_minimum_required(VERSION 3.25)
+project(haptic_vk LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
+endif()
+
+# The CPU path is a real backend: tune it for the machine that builds it unless told not to
+# (packagers building for other machines turn this off).
+option(HAPTIC_NATIVE "Compile the CPU path with -march=native" ON)
+option(HAPTIC_BUILD_TESTS "Build the tests" ON)
+option(HAPTIC_BUILD_HOST "Build the haptic program (needs OpenCV)" ON)
+if(HAPTIC_NATIVE)
+  add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-march=native>)
+endif()
+add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-Wall> $<$<COMPILE_LANGUAGE:CXX>:-Wextra>)
+
+find_package(Vulkan REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(nlohmann_json REQUIRED)
+find_package(OpenMP REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
+find_package(yaml-cpp REQUIRED)
+find_package(CLI11 REQUIRED)
+find_program(GLSLANG_VALIDATOR glslangValidator REQUIRED)
+find_package(Python3 COMPONENTS Interpreter)
+
+# Shared test data from the official implementation lives beside the checkout; tests skip
+# with a message where it is absent.
+set(HAPTIC_FIXTURES_DIR "${CMAKE_SOURCE_DIR}/../shared/fixtures" CACHE PATH "fixtures folder")
+
+add_subdirectory(kernels)
+add_subdirectory(engine)
+add_subdirectory(model)
+if(HAPTIC_BUILD_HOST)
+  add_subdirectory(host)
+  add_subdirectory(tools)
+endif()
+add_subdirectory(bench)
+if(HAPTIC_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

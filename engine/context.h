@@ -1,0 +1,87 @@
+#pragma once
+// One Vulkan instance, one physical device, one compute queue. The device is chosen by type
+// (discrete, then integrated, then virtual, then CPU) unless an index is given by the caller or
+// by HAPTIC_VK_DEVICE.
+#include "engine/vk.h"
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace hvk {
+
+struct DeviceInfo {
+  uint32_t index = 0;
+  std::string name;
+  std::string type;  // "discrete", "integrated", "virtual", "cpu", "other"
+  std::string driver;
+  uint32_t api_version = 0;
+  bool storage_16bit = false;    // storageBuffer16BitAccess
+  bool shader_float16 = false;   // shaderFloat16
+  bool cooperative_matrix = false;  // VK_KHR_cooperative_matrix advertised
+  uint32_t subgroup_size = 0;
+  uint32_t max_shared_memory = 0;   // maxComputeSharedMemorySize, bytes
+  uint32_t max_workgroup_invocations = 0;
+  uint64_t max_storage_buffer_range = 0;
+  uint64_t device_local_bytes = 0;  // sum of device-local heaps
+  uint64_t host_bytes = 0;          // sum of other heaps
+  bool timestamps = false;
+  float timestamp_period_ns = 0.f;
+};
+
+struct ContextOptions {
+  std::optional<uint32_t> device_index;  // else HAPTIC_VK_DEVICE, else by type
+  std::optional<bool> validate;          // else HAPTIC_VK_VALIDATE=1
+};
+
+// Messages the validation layer reported (warnings and errors) since the process started.
+uint64_t validation_message_count();
+
+class Context {
+ public:
+  explicit Context(const ContextOptions& options = {});
+  ~Context();
+  Context(const Context&) = delete;
+  Context& operator=(const Context&) = delete;
+
+  // Every device the loader reports, without creating a logical device.
+  static std::vector<DeviceInfo> list_devices();
+  // The index list_devices() would pick under these options.
+  static uint32_t choose_device(const std::vector<DeviceInfo>& devices,
+                                const ContextOptions& options);
+
+  VkInstance instance() const { return instance_; }
+  VkPhysicalDevice physical() const { return physical_; }
+  VkDevice device() const { return device_; }
+  VkQueue queue() const { return queue_; }
+  uint32_t queue_family() const { return queue_family_; }
+  const DeviceInfo& info() const { return info_; }
+  const VkPhysicalDeviceLimits& limits() const { return limits_; }
+  const VkPhysicalDeviceMemoryProperties& memory() const { return memory_; }
+  bool validating() const { return validating_; }
+
+  // A memory type with all of `required` among `type_bits`, preferring one that also has
+  // `preferred`; throws when none exists.
+  uint32_t memory_type(uint32_t type_bits, VkMemoryPropertyFlags required,
+                       VkMemoryPropertyFlags preferred = 0) const;
+
+  // Submits a recorded command buffer and waits for it to finish.
+  void submit_and_wait(VkCommandBuffer cmd) const;
+
+ private:
+  VkInstance instance_ = VK_NULL_HANDLE;
+  VkDebugUtilsMessengerEXT messenger_ = VK_NULL_HANDLE;
+  VkPhysicalDevice physical_ = VK_NULL_HANDLE;
+  VkDevice device_ = VK_NULL_HANDLE;
+  VkQueue queue_ = VK_NULL_HANDLE;
+  VkFence fence_ = VK_NULL_HANDLE;
+  uint32_t queue_family_ = 0;
+  DeviceInfo info_;
+  VkPhysicalDeviceLimits limits_{};
+  VkPhysicalDeviceMemoryProperties memory_{};
+  bool validating_ = false;
+};
+
+}  // namespace hvk

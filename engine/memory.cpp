@@ -1,0 +1,156 @@
+#include "engine/memory.h"
+
+#include <algorithm>
+#include <cstring>
+
+namespace hvk {
+
+Slice Slice::sub(VkDeviceSize byte_offset, VkDeviceSize bytes) const {
+  if (byte_offset + bytes > size) throw Error("Slice::sub out of range");
+  Slice s = *this;
+  s.offset += byte_offset;
+  s.size = bytes;
+  if (mapped) s.mapped = static_cast<char*>(mapped) + byte_offset;
+  return s;
+}
+
+Block::Block(const Context& ctx, VkDeviceSize size, bool host_visible) : ctx_(ctx), size_(size) {
+  VkBufferCreateInfo bi{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
+  bi.size = size;
+  bi.usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_SRC_BIT |
+             VK_BUFFER_USAGE_TRANSFER_DST_BIT;
+  bi.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
+  HVK_CHECK(vkCreateBuffer(ctx.device(), &bi, nullptr, &buffer_));
+  VkMemoryRequirements req;
+  vkGetBufferMemoryRequirements(ctx.device(), buffer_, &req);
+  VkMemoryPropertyFlags required =
+      host_visible ? VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT
+                   : VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT;
+  // Device-local memory that is also host-visible (CPU devices, integrated GPUs) is mapped so
+  // transfers skip the staging copy.
+  VkMemoryPropertyFlags preferred =
+      host_visible ? VkMemoryPropertyFlags(VK_MEMORY_PROPERTY_HOST_CACHED_BIT)
+                   : VkMemoryPropertyFlags(VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT |
+                                           VK_MEMORY_PROPERTY_HOST_COHERENT_BIT);
+  VkMemoryAllocateInfo ai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
+  ai.allocationSize = req.size;
+  ai.memoryTypeIndex = ctx.memory_type(req.memoryTypeBits, required, preferred);
+  VkResult r = vkAllocateMemory(ctx.device(), &ai, nullptr, &memory_);
+  if (r != VK_SUCCESS) {
+    vkDestroyBuffer(ctx.device(), buffer_, nullptr);
+    throw Error("cannot allocate " + std::to_string(size >> 20) + " MiB of Vulkan memory on '" +
+                ctx.info().name + "' (" + result_name(r) + "; device-local heaps hold " +
+                std::to_string(ctx.info().device_local_bytes >> 20) +
+                " MiB): try fp16 weights, a smaller batch, or --backend cpu");
+  }
+  HVK_CHECK(vkBindBufferMemory(ctx.device(), buffer_, memory_, 0));
+  VkMemoryPropertyFlags got = ctx.memory().memoryTypes[ai.memoryTypeIndex].propertyFlags;
+  if ((got & VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT) && (got & VK_MEMORY_PROPERTY_HOST_COHERENT_BIT))
+    HVK_CHECK(vkMapMemory(ctx.device(), memory_, 0, VK_WHOLE_SIZE, 0, &mapped_));
+}
+
+Block::~Block() {
+  if (mapped_) vkUnmapMemory(ctx_.device(), memory_);
+  vkDestroyBuffer(ctx_.device(), buffer_, nullptr);
+  vkFreeMemory(ctx_.device(), memory_, nullptr);
+}
+
+Arena::Arena(const Context& ctx, VkDeviceSize block_bytes)
+    : ctx_(ctx),
+      block_bytes_(block_bytes),
+      align_(std::max<VkDeviceSize>(ctx.limits().minStorageBufferOffsetAlignment, 16)) {}
+
+Slice Arena::alloc(VkDeviceSize bytes) {
+  bytes = std::max<VkDeviceSize>(bytes, 4);
+  if (bytes > ctx_.limits().maxStorageBufferRange)
+    throw Error("a single buffer of " + std::to_string(bytes) + " bytes exceeds the device's "
+                "maxStorageBufferRange of " + std::to_string(ctx_.limits().maxStorageBufferRange));
+  auto aligned = [&](VkDeviceSize x) { return (x + align_ - 1) / align_ * align_; };
+  while (current_ < blocks_.size()) {
+    VkDeviceSize start = aligned(cursor_);
+    if (start + bytes <= blocks_[current_]->size()) {
+      cursor_ = start + bytes;
+      used_ += bytes;
+      Block& b = *blocks_[current_];
+      void* m = b.mapped() ? static_cast<char*>(b.mapped()) + start : nullptr;
+      return Slice{b.buffer(), start, bytes, m};
+    }
+    ++current_;
+    cursor_ = 0;
+  }
+  blocks_.push_back(std::make_unique<Block>(ctx_, std::max(bytes, block_bytes_), false));
+  current_ = blocks_.size() - 1;
+  cursor_ = 0;
+  return alloc(bytes);
+}
+
+void Arena::reset() {
+  current_ = 0;
+  cursor_ = 0;
+  used_ = 0;
+}
+
+VkDeviceSize Arena::bytes_reserved() const {
+  VkDeviceSize s = 0;
+  for (auto& b : blocks_) s += b->size();
+  return s;
+}
+
+Transfer::Transfer(const Context& ctx, VkDeviceSize staging_bytes) : ctx_(ctx) {
+  staging_ = std::make_unique<Block>(ctx, staging_bytes, true);
+  VkCommandPoolCreateInfo pi{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
+  pi.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
+  pi.queueFamilyIndex = ctx.queue_family();
+  HVK_CHECK(vkCreateCommandPool(ctx.device(), &pi, nullptr, &pool_));
+  VkCommandBufferAllocateInfo ai{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
+  ai.commandPool = pool_;
+  ai.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
+  ai.commandBufferCount = 1;
+  HVK_CHECK(vkAllocateCommandBuffers(ctx.device(), &ai, &cmd_));
+}
+
+Transfer::~Transfer() { vkDestroyCommandPool(ctx_.device(), pool_, nullptr); }
+
+void Transfer::copy(VkBuffer from, VkDeviceSize from_off, VkBuffer to, VkDeviceSize to_off,
+                    VkDeviceSize bytes) {
+  VkCommandBufferBeginInfo bi{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
+  bi.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
+  HVK_CHECK(vkResetCommandBuffer(cmd_, 0));
+  HVK_CHECK(vkBeginCommandBuffer(cmd_, &bi));
+  VkBufferCopy region{from_off, to_off, bytes};
+  vkCmdCopyBuffer(cmd_, from, to, 1, &region);
+  HVK_CHECK(vkEndCommandBuffer(cmd_));
+  ctx_.submit_and_wait(cmd_);
+}
+
+void Transfer::upload(const Slice& dst, const void* src, VkDeviceSize bytes) {
+  if (bytes > dst.size) throw Error("upload larger than its destination slice");
+  if (dst.mapped) {
+    std::memcpy(dst.mapped, src, bytes);
+    return;
+  }
+  const char* p = static_cast<const char*>(src);
+  for (VkDeviceSize done = 0; done < bytes;) {
+    VkDeviceSize n = std::min(bytes - done, staging_->size());
+    std::memcpy(staging_->mapped(), p + done, n);
+    copy(staging_->buffer(), 0, dst.buffer, dst.offset + done, n);
+    done += n;
+  }
+}
+
+void Transfer::download(const Slice& src, void* dst, VkDeviceSize bytes) {
+  if (bytes > src.size) throw Error("download larger than its source slice");
+  if (src.mapped) {
+    std::memcpy(dst, src.mapped, bytes);
+    return;
+  }
+  char* p = static_cast<char*>(dst);
+  for (VkDeviceSize done = 0; done < bytes;) {
+    VkDeviceSize n = std::min(bytes - done, staging_->size());
+    copy(src.buffer, src.offset + done, staging_->buffer(), 0, n);
+    std::memcpy(p + done, staging_->mapped(), n);
+    done += n;
+  }
+}
+
+}  // namespace hvk

@@ -1,0 +1,17 @@
+# Three layers, each its own library:
+#   haptic_formats  file formats, weights, configuration, the hand-model data (no Eigen, no Vulkan)
+#   haptic_ref      the CPU reference path (Eigen only, on top of the formats)
+#   haptic_model    the network and MANO on Vulkan (engine + kernels), checked against haptic_ref
+file(GLOB HAPTIC_FORMATS_SRC CONFIGURE_DEPENDS io/*.cpp mano/*.cpp)
+add_library(haptic_formats STATIC config.cpp ${HAPTIC_FORMATS_SRC})
+target_include_directories(haptic_formats PUBLIC "${CMAKE_SOURCE_DIR}")
+target_link_libraries(haptic_formats PUBLIC nlohmann_json::nlohmann_json PRIVATE PkgConfig::LIBZIP yaml-cpp)
+
+file(GLOB HAPTIC_REF_SRC CONFIGURE_DEPENDS ref/*.cpp)
+add_library(haptic_ref STATIC ${HAPTIC_REF_SRC})
+target_link_libraries(haptic_ref PUBLIC haptic_formats Eigen3::Eigen OpenMP::OpenMP_CXX)
+
+file(GLOB HAPTIC_MODEL_SRC CONFIGURE_DEPENDS *.cpp ops/*.cpp)
+list(REMOVE_ITEM HAPTIC_MODEL_SRC "${CMAKE_CURRENT_SOURCE_DIR}/config.cpp")
+add_library(haptic_model STATIC ${HAPTIC_MODEL_SRC})
+target_link_libraries(haptic_model PUBLIC haptic_ref haptic_engine haptic_kernels)

@@ -1,0 +1,23 @@
+#pragma once
+// NumPy .npy and .npz (zip of .npy; stored or deflated members) through libzip.
+// Errors are InputError naming the file, the member and what was expected.
+#include "model/io/array.h"
+
+#include <string>
+
+namespace haptic {
+
+Array read_npy_bytes(const void* data, size_t size, const std::string& where);
+std::vector<uint8_t> write_npy_bytes(const Array& a);
+
+ArrayMap read_npz(const std::string& path);
+// Writes under a temporary name and renames, so the file appears whole or not at all.
+void write_npz(const std::string& path, const ArrayMap& arrays, bool compress = true);
+
+// Fetches `key` from `m` or throws InputError("<where>: missing array '<key>'").
+const Array& require(const ArrayMap& m, const std::string& key, const std::string& where);
+// The same and checks the shape (-1 matches any extent).
+const Array& require(const ArrayMap& m, const std::string& key, const std::vector<int64_t>& shape,
+                     const std::string& where);
+
+}  // namespace haptic

@@ -1,0 +1,20 @@
+#pragma once
+// safetensors: 8-byte little-endian header length, JSON header, raw little-endian data.
+#include "model/io/array.h"
+
+#include <map>
+#include <string>
+
+namespace haptic {
+
+struct Safetensors {
+  ArrayMap tensors;
+  std::map<std::string, std::string> metadata;  // "__metadata__"
+};
+
+Safetensors read_safetensors(const std::string& path);
+// Atomic (temporary name, then rename).
+void write_safetensors(const std::string& path, const ArrayMap& tensors,
+                       const std::map<std::string, std::string>& metadata);
+
+}  // namespace haptic

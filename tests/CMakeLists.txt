@@ -1,0 +1,41 @@
+# Every tests/test_*.cpp is one GoogleTest program; every tests/py/test_*.py one Python test run
+# with Debian's python3 (which has torch and numpy). All of them run with the Vulkan validation
+# layer on: any message it prints fails the test that caused it (see test_main.cpp).
+find_package(GTest REQUIRED)
+include(GoogleTest)
+set(HAPTIC_PYTHON "/usr/bin/python3" CACHE FILEPATH "python with torch and numpy for the reference tests")
+set(HAPTIC_TEST_ENV
+    "HAPTIC_VK_VALIDATE=1"
+    "LP_NUM_THREADS=2"
+    "HAPTIC_FIXTURES=${HAPTIC_FIXTURES_DIR}"
+    "HAPTIC_SOURCE=${CMAKE_SOURCE_DIR}"
+    "HAPTIC_BUILD=${CMAKE_BINARY_DIR}")
+
+add_library(haptic_testmain STATIC test_main.cpp testutil.cpp)
+target_link_libraries(haptic_testmain PUBLIC GTest::gtest haptic_model)
+target_include_directories(haptic_testmain PUBLIC "${CMAKE_SOURCE_DIR}")
+
+file(GLOB HAPTIC_TESTS CONFIGURE_DEPENDS test_*.cpp)
+list(REMOVE_ITEM HAPTIC_TESTS "${CMAKE_CURRENT_SOURCE_DIR}/test_main.cpp")
+foreach(src IN LISTS HAPTIC_TESTS)
+  get_filename_component(name "${src}" NAME_WE)
+  add_executable(${name} "${src}")
+  target_link_libraries(${name} PRIVATE haptic_testmain)
+  if(TARGET haptic_host)
+    target_link_libraries(${name} PRIVATE haptic_host)
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60
+                       PROPERTIES ENVIRONMENT "${HAPTIC_TEST_ENV}" TIMEOUT 1200)
+endforeach()
+
+file(GLOB HAPTIC_PY_TESTS CONFIGURE_DEPENDS py/test_*.py)
+foreach(src IN LISTS HAPTIC_PY_TESTS)
+  get_filename_component(name "${src}" NAME_WE)
+  add_test(NAME py_${name} COMMAND "${HAPTIC_PYTHON}" "${src}")
+  set(env ${HAPTIC_TEST_ENV})
+  if(TARGET haptic)
+    list(APPEND env "HAPTIC_BIN=$<TARGET_FILE:haptic>")
+  endif()
+  # A Python test that prints "SKIP:" and exits 77 has skipped (e.g. fixtures absent).
+  set_tests_properties(py_${name} PROPERTIES ENVIRONMENT "${env}" SKIP_RETURN_CODE 77 TIMEOUT 1200)
+endforeach()

@@ -1,0 +1,48 @@
+#include "tests/testutil.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <memory>
+
+namespace haptic::test {
+
+hvk::Context& vk() {
+  static std::unique_ptr<hvk::Context> ctx = std::make_unique<hvk::Context>();
+  return *ctx;
+}
+
+std::string fixture(const std::string& name) {
+  const char* dir = std::getenv("HAPTIC_FIXTURES");
+  if (!dir || !*dir) return "";
+  std::filesystem::path p = std::filesystem::path(dir) / name;
+  return std::filesystem::exists(p) ? p.string() : "";
+}
+
+std::vector<float> random_floats(size_t n, uint64_t seed, float lo, float hi) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<float> d(lo, hi);
+  std::vector<float> v(n);
+  for (auto& x : v) x = d(rng);
+  return v;
+}
+
+double max_abs(const std::vector<float>& a) {
+  double m = 0;
+  for (float x : a) m = std::max(m, std::abs(static_cast<double>(x)));
+  return m;
+}
+
+double max_abs_diff(const std::vector<float>& a, const std::vector<float>& b) {
+  if (a.size() != b.size()) return INFINITY;
+  double m = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    double d = std::abs(static_cast<double>(a[i]) - b[i]);
+    if (std::isnan(d)) return INFINITY;
+    m = std::max(m, d);
+  }
+  return m;
+}
+
+}  // namespace haptic::test

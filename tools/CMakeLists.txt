@@ -1,0 +1,6 @@
+file(GLOB HAPTIC_TOOLS CONFIGURE_DEPENDS *.cpp)
+foreach(src IN LISTS HAPTIC_TOOLS)
+  get_filename_component(name "${src}" NAME_WE)
+  add_executable(${name} "${src}")
+  target_link_libraries(${name} PRIVATE haptic_host)
+endforeach()
