@@ -16,7 +16,7 @@ function(haptic_shader name source)
     OUTPUT "${out}"
     COMMAND ${GLSLANG_VALIDATOR} -V --target-env vulkan1.1 -I${CMAKE_CURRENT_SOURCE_DIR}
             ${defs} --vn "spv_${name}" --depfile "${out}.d" -o "${out}"
-            "${CMAKE_CURRENT_SOURCE_DIR}/${source}" > "${out}.log" || (cat "${out}.log" && false)
+            "${CMAKE_CURRENT_SOURCE_DIR}/${source}"
     DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/${source}"
     DEPFILE "${out}.d"
     COMMENT "glslang ${name}"

@@ -24,8 +24,12 @@ foreach(src IN LISTS HAPTIC_TESTS)
   if(TARGET haptic_host)
     target_link_libraries(${name} PRIVATE haptic_host)
   endif()
+  # Each semicolon of the list must survive three rounds of list expansion (our call,
+  # gtest_discover_tests' argument parsing, the PRE_TEST script), or only its first entry is
+  # set: seven backslashes, written as a bracket argument so CMake takes them literally.
+  string(REPLACE ";" [=[\\\\\\\;]=] env_escaped "${HAPTIC_TEST_ENV}")
   gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60
-                       PROPERTIES ENVIRONMENT "${HAPTIC_TEST_ENV}" TIMEOUT 1200)
+                       PROPERTIES ENVIRONMENT "${env_escaped}" TIMEOUT 1200)
 endforeach()
 
 file(GLOB HAPTIC_PY_TESTS CONFIGURE_DEPENDS py/test_*.py)

@@ -1,0 +1,54 @@
+#pragma once
+// Compute pipelines, created once and cached by (shader, specialisation constants). The driver's
+// VkPipelineCache is persisted on disk between runs (HAPTIC_PIPELINE_CACHE names the file; empty
+// turns it off), which removes most of the first-window cost on GPUs.
+#include "engine/context.h"
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <span>
+#include <string>
+#include <tuple>
+#include <vector>
+
+namespace hvk {
+
+struct Pipeline {
+  std::string name;
+  VkDescriptorSetLayout set_layout = VK_NULL_HANDLE;
+  VkPipelineLayout layout = VK_NULL_HANDLE;
+  VkPipeline pipeline = VK_NULL_HANDLE;
+  uint32_t bindings = 0;    // storage buffers 0..bindings-1, set 0
+  uint32_t push_bytes = 0;  // push-constant block size
+};
+
+class PipelineCache {
+ public:
+  // `disk_path` empty: no persistence. The default path comes from default_cache_path().
+  PipelineCache(const Context& ctx, std::string disk_path);
+  explicit PipelineCache(const Context& ctx);
+  ~PipelineCache();
+  PipelineCache(const PipelineCache&) = delete;
+  PipelineCache& operator=(const PipelineCache&) = delete;
+
+  // Spec constants get ids 0..n-1 in order, each 32 bits (floats bit-cast by the caller).
+  const Pipeline& get(const std::string& name, std::span<const uint32_t> spirv, uint32_t bindings,
+                      uint32_t push_bytes, std::span<const uint32_t> spec = {});
+  size_t size() const { return pipelines_.size(); }
+  void save() const;
+
+  // $HAPTIC_PIPELINE_CACHE, else $XDG_CACHE_HOME/haptic-vk/pipelines-<device>.bin, else under
+  // $HOME/.cache; "" when none of them is set.
+  static std::string default_cache_path(const Context& ctx);
+
+ private:
+  const Context& ctx_;
+  std::string disk_path_;
+  VkPipelineCache cache_ = VK_NULL_HANDLE;
+  std::map<std::tuple<std::string, std::vector<uint32_t>, uint32_t, uint32_t>,
+           std::unique_ptr<Pipeline>>
+      pipelines_;
+};
+
+}  // namespace hvk

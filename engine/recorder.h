@@ -1,0 +1,81 @@
+#pragma once
+// Records many dispatches into one command buffer. The recorder, not the caller, is
+// responsible for hazards: it remembers the buffer ranges read and written since the last
+// barrier and inserts one only when a dispatch touches a range an earlier, unsynchronised one
+// wrote (read-after-write, write-after-write) or reads (write-after-read).
+#include "engine/memory.h"
+#include "engine/pipeline.h"
+
+#include <cstdint>
+#include <initializer_list>
+#include <string>
+#include <vector>
+
+namespace hvk {
+
+struct Binding {
+  Slice slice;
+  bool write = false;
+};
+inline Binding in(const Slice& s) { return {s, false}; }
+inline Binding out(const Slice& s) { return {s, true}; }
+
+struct DispatchTiming {
+  std::string label;
+  double us = 0;
+};
+
+class Recorder {
+ public:
+  explicit Recorder(const Context& ctx);
+  ~Recorder();
+  Recorder(const Recorder&) = delete;
+  Recorder& operator=(const Recorder&) = delete;
+
+  // Per-dispatch GPU timestamps (when the device has them); read them after submit().
+  void set_profiling(bool on) { profiling_ = on && ctx_.info().timestamps; }
+
+  void begin();
+  void dispatch(const Pipeline& p, std::initializer_list<Binding> bindings, const void* push,
+                uint32_t push_bytes, uint32_t gx, uint32_t gy = 1, uint32_t gz = 1,
+                const char* label = nullptr);
+  void dispatch(const Pipeline& p, const std::vector<Binding>& bindings, const void* push,
+                uint32_t push_bytes, uint32_t gx, uint32_t gy = 1, uint32_t gz = 1,
+                const char* label = nullptr);
+  void fill(const Slice& s, uint32_t value);
+  void copy(const Slice& src, const Slice& dst);
+  // Ends recording, submits, waits; afterwards the host may read mapped memory.
+  void submit();
+
+  uint32_t dispatch_count() const { return dispatches_; }
+  uint32_t barrier_count() const { return barriers_; }
+  const std::vector<DispatchTiming>& timings() const { return timings_; }
+
+ private:
+  struct Range {
+    VkBuffer buffer;
+    VkDeviceSize begin, end;
+  };
+  void access(const std::vector<Binding>& reads_writes);
+  void barrier();
+  VkDescriptorSet allocate_set(const Pipeline& p);
+  void stamp(const char* label);
+
+  const Context& ctx_;
+  VkCommandPool pool_ = VK_NULL_HANDLE;
+  VkCommandBuffer cmd_ = VK_NULL_HANDLE;
+  std::vector<VkDescriptorPool> set_pools_;
+  size_t set_pool_ = 0;
+  uint32_t sets_in_pool_ = 0;
+  std::vector<Range> pending_reads_, pending_writes_;
+  bool recording_ = false;
+  uint32_t dispatches_ = 0, barriers_ = 0;
+
+  bool profiling_ = false;
+  VkQueryPool queries_ = VK_NULL_HANDLE;
+  uint32_t query_capacity_ = 0, queries_used_ = 0;
+  std::vector<std::string> labels_;
+  std::vector<DispatchTiming> timings_;
+};
+
+}  // namespace hvk

@@ -1,0 +1,38 @@
+#include "model/ops/ops.h"
+
+namespace haptic::ops {
+
+namespace {
+struct EwPush {
+  uint32_t n, cols;
+  float alpha;
+  uint32_t x_off, y_off, o_off;
+};
+enum Op : uint32_t { kAdd = 0, kAddRow = 1, kScale = 2, kAddRowTo = 3 };
+
+void run(Gpu& g, Op op, const Slice& x, const Slice& y, const Slice& o, uint64_t n, uint32_t cols,
+         float alpha, const char* label) {
+  const hvk::Pipeline& p = g.pipeline("elementwise", 3, sizeof(EwPush), {256u, op});
+  EwPush push{static_cast<uint32_t>(n), cols, alpha, 0, 0, 0};
+  // The in-place ops write X; the others leave it alone. Tell the hazard tracker the truth.
+  hvk::Binding bx = op == kAddRowTo ? hvk::in(x) : hvk::out(x);
+  hvk::Binding bo = op == kAddRowTo ? hvk::out(o) : hvk::in(o);
+  g.dispatch_1d(p, {bx, hvk::in(y), bo}, &push, sizeof(push), n, 256, label);
+}
+}  // namespace
+
+void add(Gpu& g, const Slice& x, const Slice& y, uint64_t n, const char* label) {
+  run(g, kAdd, x, y, g.dummy, n, 1, 0.f, label);
+}
+void add_row(Gpu& g, const Slice& x, const Slice& v, int rows, int cols, const char* label) {
+  run(g, kAddRow, x, v, g.dummy, static_cast<uint64_t>(rows) * cols, cols, 0.f, label);
+}
+void add_row_to(Gpu& g, const Slice& x, const Slice& v, const Slice& out, int rows, int cols,
+                const char* label) {
+  run(g, kAddRowTo, x, v, out, static_cast<uint64_t>(rows) * cols, cols, 0.f, label);
+}
+void scale(Gpu& g, const Slice& x, float alpha, uint64_t n, const char* label) {
+  run(g, kScale, x, g.dummy, g.dummy, n, 1, alpha, label);
+}
+
+}  // namespace haptic::ops
