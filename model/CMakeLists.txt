@@ -3,7 +3,7 @@
 #   haptic_ref      the CPU reference path (Eigen only, on top of the formats)
 #   haptic_model    the network and MANO on Vulkan (engine + kernels), checked against haptic_ref
 file(GLOB HAPTIC_FORMATS_SRC CONFIGURE_DEPENDS io/*.cpp mano/*.cpp)
-add_library(haptic_formats STATIC config.cpp ${HAPTIC_FORMATS_SRC})
+add_library(haptic_formats STATIC config.cpp network_io.cpp ${HAPTIC_FORMATS_SRC})
 target_include_directories(haptic_formats PUBLIC "${CMAKE_SOURCE_DIR}")
 target_link_libraries(haptic_formats PUBLIC nlohmann_json::nlohmann_json PRIVATE PkgConfig::LIBZIP yaml-cpp)
 
@@ -12,6 +12,7 @@ add_library(haptic_ref STATIC ${HAPTIC_REF_SRC})
 target_link_libraries(haptic_ref PUBLIC haptic_formats Eigen3::Eigen OpenMP::OpenMP_CXX)
 
 file(GLOB HAPTIC_MODEL_SRC CONFIGURE_DEPENDS *.cpp ops/*.cpp)
-list(REMOVE_ITEM HAPTIC_MODEL_SRC "${CMAKE_CURRENT_SOURCE_DIR}/config.cpp")
+list(REMOVE_ITEM HAPTIC_MODEL_SRC "${CMAKE_CURRENT_SOURCE_DIR}/config.cpp"
+     "${CMAKE_CURRENT_SOURCE_DIR}/network_io.cpp")
 add_library(haptic_model STATIC ${HAPTIC_MODEL_SRC})
 target_link_libraries(haptic_model PUBLIC haptic_ref haptic_engine haptic_kernels)

@@ -32,4 +32,10 @@ struct NetOutputs {
   std::vector<float> pred_keypoints_2d;     // (N, 21, 2)
 };
 
+// pred_cam_t and full_cam_t from pred_cam and pred_depth (SPEC §1 "Cameras and depth"), shared
+// by both backends. full_cam_t follows the official outputs recorded in the fixtures, which
+// hold (s, tx, aux): the official code concatenates the first two camera values with the
+// depth (SPEC §1 writes (tx, ty, aux)).
+void fill_camera_translations(NetOutputs& out, float focal_length, int image_size, int aux_dim);
+
 }  // namespace haptic

@@ -1,0 +1,38 @@
+#pragma once
+// The network as the program sees it: load weights once, run windows. Two backends with the
+// same outputs: the CPU reference path (Eigen) and Vulkan.
+#include "engine/context.h"
+#include "model/io/weights.h"
+#include "model/network_io.h"
+
+#include <memory>
+#include <string>
+
+namespace haptic {
+
+enum class Backend { Cpu, Vulkan };
+Backend parse_backend(const std::string& s);  // "cpu" | "vulkan", else InputError
+const char* backend_name(Backend b);
+
+struct NetworkOptions {
+  Backend backend = Backend::Vulkan;
+  hvk::ContextOptions device;   // which Vulkan device
+  bool f16_weights = false;     // round float32 matmul weights to fp16 on the device
+  bool profile = false;         // per-dispatch GPU timings (Vulkan)
+};
+
+class Network {
+ public:
+  virtual ~Network() = default;
+  virtual const ModelConfig& config() const = 0;
+  // One window of B clips × T frames (SPEC §1). Features (feat_crop, feat_full) only when asked.
+  virtual NetOutputs run(const WindowInput& in, bool want_features) = 0;
+  // "cpu (Eigen, 2 threads)" or the Vulkan device's name.
+  virtual std::string device_name() const = 0;
+  // Device memory held (weights + activations), bytes; 0 on the CPU.
+  virtual uint64_t device_bytes() const { return 0; }
+};
+
+std::unique_ptr<Network> make_network(const Weights& w, const NetworkOptions& o);
+
+}  // namespace haptic

@@ -1,0 +1,98 @@
+#include "model/network_vk.h"
+
+#include "model/ref/network_ref.h"
+
+namespace haptic {
+
+NetworkVk::NetworkVk(const Weights& w, const NetworkOptions& o) : c_(w.config) {
+  dev_ = std::make_unique<ops::Device>(o.device);
+  dev_->rec().set_profiling(o.profile);
+  weights_ = std::make_unique<hvk::Arena>(dev_->ctx());
+  acts_ = std::make_unique<hvk::Arena>(dev_->ctx());
+  VkWeightLoader load(w, *dev_, *weights_, o.f16_weights);
+  vit_ = std::make_unique<VitVk>(c_, load);
+  dec_ = std::make_unique<DecoderVk>(c_, load);
+  const auto& d = c_.dec;
+  std::vector<float> init;
+  for (auto [key, n] : {std::pair{"init_hand_pose", d.npose}, {"init_betas", d.nbetas},
+                        {"init_cam", d.ncam}, {"init_aux", d.aux_dim}}) {
+    auto v = load.host(std::string("mano_head.") + key, {1, n});
+    init.insert(init.end(), v.begin(), v.end());
+  }
+  readout_ = load.stacked({"mano_head.decpose", "mano_head.decshape", "mano_head.deccam",
+                           "mano_head.decaux"},
+                          {d.npose, d.nbetas, d.ncam, d.aux_dim}, d.dim, init);
+}
+
+std::string NetworkVk::device_name() const { return dev_->ctx().info().name; }
+
+uint64_t NetworkVk::device_bytes() const {
+  return weights_->bytes_reserved() + acts_->bytes_reserved() + dev_->arena().bytes_reserved();
+}
+
+const std::vector<hvk::DispatchTiming>& NetworkVk::last_timings() const { return dev_->rec().timings(); }
+
+NetOutputs NetworkVk::run(const WindowInput& in, bool want_features) {
+  ref::check_window(c_, in);
+  const int N = in.B * in.T, C = c_.vit.embed_dim, L = c_.vit.tokens(), S = c_.image_size;
+  const auto& d = c_.dec;
+  const int J = d.npose / 6, R = readout_.out;
+  const size_t per_set = size_t(N) * 3 * S * S;
+  acts_->reset();
+
+  hvk::Slice images = acts_->alloc(2 * per_set * sizeof(float));
+  dev_->xfer().upload(images.sub(0, per_set * sizeof(float)), in.img.data(), per_set * sizeof(float));
+  dev_->xfer().upload(images.sub(per_set * sizeof(float), per_set * sizeof(float)),
+                      in.orig_img.data(), per_set * sizeof(float));
+  hvk::Slice heads = acts_->alloc(size_t(N) * R * sizeof(float));
+  hvk::Slice rot = acts_->alloc(size_t(N) * J * 9 * sizeof(float));
+
+  ops::Gpu& g = dev_->gpu();
+  g.rec.begin();
+  hvk::Slice tokens = vit_->record(g, *acts_, images, 2 * N);
+  const size_t half = size_t(N) * L * C * sizeof(float);
+  hvk::Slice crop = tokens.sub(0, half), full = tokens.sub(half, half);
+  hvk::Slice tok = dec_->record(g, *acts_, crop, full, in.B, in.T, L);
+  record_linear(g, readout_, tok, heads, N, ref::Act::None, {}, "readout");
+  ops::rot6d(g, heads, rot, uint32_t(N * J), uint32_t(J), uint32_t(R));
+  g.rec.submit();
+
+  NetOutputs out;
+  out.N = N;
+  out.token_out = dev_->download(tok, size_t(N) * d.dim);
+  auto h = dev_->download(heads, size_t(N) * R);
+  auto r = dev_->download(rot, size_t(N) * J * 9);
+  auto cols = [&](int first, int n) {
+    std::vector<float> v(size_t(N) * n);
+    for (int i = 0; i < N; ++i)
+      std::copy_n(h.begin() + size_t(i) * R + first, n, v.begin() + size_t(i) * n);
+    return v;
+  };
+  out.pred_hand_pose_6d = cols(0, d.npose);
+  out.betas = cols(d.npose, d.nbetas);
+  out.pred_cam = cols(d.npose + d.nbetas, d.ncam);
+  out.pred_depth = cols(d.npose + d.nbetas + d.ncam, d.aux_dim);
+  out.global_orient.resize(size_t(N) * 9);
+  out.hand_pose.resize(size_t(N) * (J - 1) * 9);
+  for (int i = 0; i < N; ++i) {
+    const float* ri = r.data() + size_t(i) * J * 9;
+    std::copy(ri, ri + 9, out.global_orient.begin() + size_t(i) * 9);
+    std::copy(ri + 9, ri + size_t(J) * 9, out.hand_pose.begin() + size_t(i) * (J - 1) * 9);
+  }
+  fill_camera_translations(out, c_.focal_length, c_.image_size, d.aux_dim);
+  if (want_features) {
+    auto t = dev_->download(tokens, size_t(2) * N * L * C);
+    auto to_maps = [&](const float* src, std::vector<float>& dst) {
+      dst.resize(size_t(N) * C * L);
+      for (int n = 0; n < N; ++n)
+        for (int l = 0; l < L; ++l)
+          for (int ch = 0; ch < C; ++ch)
+            dst[(size_t(n) * C + ch) * L + l] = src[(size_t(n) * L + l) * C + ch];
+    };
+    to_maps(t.data(), out.feat_crop);
+    to_maps(t.data() + size_t(N) * L * C, out.feat_full);
+  }
+  return out;
+}
+
+}  // namespace haptic
