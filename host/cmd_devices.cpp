@@ -1,0 +1,51 @@
+// `haptic devices`: the Vulkan devices found, the features that matter to the engine, and which
+// one a run would use (discrete, then integrated, then virtual, then CPU; --device N or
+// HAPTIC_VK_DEVICE override).
+#include "engine/context.h"
+#include "host/command.h"
+
+#include <cstdio>
+#include <memory>
+#include <optional>
+
+namespace haptic {
+namespace {
+
+std::string mib(uint64_t b) { return std::to_string(b >> 20) + " MiB"; }
+
+void list_devices(std::optional<uint32_t> want) {
+  auto devs = hvk::Context::list_devices();
+  hvk::ContextOptions o;
+  o.device_index = want;
+  uint32_t chosen = hvk::Context::choose_device(devs, o);
+  for (const auto& d : devs) {
+    std::printf("%s[%u] %s (%s)\n", d.index == chosen ? "* " : "  ", d.index, d.name.c_str(),
+                d.type.c_str());
+    std::printf("      driver: %s, Vulkan %u.%u.%u\n", d.driver.empty() ? "?" : d.driver.c_str(),
+                VK_API_VERSION_MAJOR(d.api_version), VK_API_VERSION_MINOR(d.api_version),
+                VK_API_VERSION_PATCH(d.api_version));
+    std::printf("      16-bit storage: %s, shaderFloat16: %s, cooperative matrix: %s\n",
+                d.storage_16bit ? "yes" : "no", d.shader_float16 ? "yes" : "no",
+                d.cooperative_matrix ? "yes" : "no");
+    std::printf("      subgroup size: %u, max shared memory: %u bytes, max workgroup: %u\n",
+                d.subgroup_size, d.max_shared_memory, d.max_workgroup_invocations);
+    std::printf("      device-local heaps: %s, other heaps: %s, max storage buffer: %s\n",
+                mib(d.device_local_bytes).c_str(), mib(d.host_bytes).c_str(),
+                mib(d.max_storage_buffer_range).c_str());
+    std::printf("      timestamps: %s\n", d.timestamps ? "yes" : "no");
+  }
+  std::printf("using device %u (* above)%s\n", chosen,
+              want ? " as asked by --device" : std::getenv("HAPTIC_VK_DEVICE") ? " from HAPTIC_VK_DEVICE" : "");
+}
+
+const Command kDevices("devices", [](CLI::App& app) {
+  auto* c = app.add_subcommand("devices", "list the Vulkan devices and which one is used");
+  auto dev = std::make_shared<int>(-1);
+  c->add_option("--device", *dev, "device index to use (default: best by type)");
+  c->callback([dev] {
+    list_devices(*dev >= 0 ? std::optional<uint32_t>(uint32_t(*dev)) : std::nullopt);
+  });
+});
+
+}  // namespace
+}  // namespace haptic
