@@ -1,6 +1,7 @@
 #include "model/network.h"
 
 #include "model/network_vk.h"
+#include "model/ref/mano_ref.h"
 #include "model/ref/network_ref.h"
 
 #include <thread>
@@ -18,10 +19,25 @@ const char* backend_name(Backend b) { return b == Backend::Cpu ? "cpu" : "vulkan
 namespace {
 class NetworkCpu : public Network {
  public:
-  explicit NetworkCpu(const Weights& w) : net_(w) {}
+  NetworkCpu(const Weights& w, const ManoModel* mano) : net_(w) {
+    if (mano) mano_ = std::make_unique<ref::ManoRef>(*mano);
+  }
   const ModelConfig& config() const override { return net_.config(); }
   NetOutputs run(const WindowInput& in, bool want_features) override {
     NetOutputs out = net_.run(in, want_features);
+    if (mano_) {
+      const int N = out.N, J = config().dec.npose / 6;
+      std::vector<float> R(size_t(N) * J * 9);
+      for (int n = 0; n < N; ++n) {
+        std::copy_n(out.global_orient.begin() + size_t(n) * 9, 9, R.begin() + size_t(n) * J * 9);
+        std::copy_n(out.hand_pose.begin() + size_t(n) * (J - 1) * 9, size_t(J - 1) * 9,
+                    R.begin() + size_t(n) * J * 9 + 9);
+      }
+      auto m = mano_->forward(R.data(), out.betas.data(), N);
+      out.pred_vertices = std::move(m.vertices);
+      out.pred_keypoints_3d = std::move(m.joints);
+      fill_keypoints_2d(out, config().focal_length, config().image_size);
+    }
     return out;
   }
   std::string device_name() const override {
@@ -30,12 +46,25 @@ class NetworkCpu : public Network {
 
  private:
   ref::RefNetwork net_;
+  std::unique_ptr<ref::ManoRef> mano_;
 };
 }  // namespace
 
-std::unique_ptr<Network> make_network(const Weights& w, const NetworkOptions& o) {
-  if (o.backend == Backend::Cpu) return std::make_unique<NetworkCpu>(w);
-  return std::make_unique<NetworkVk>(w, o);
+std::unique_ptr<Network> make_network(const Weights& w, const NetworkOptions& o,
+                                      const ManoModel* mano) {
+  if (mano && mano->J * 6 != w.config.dec.npose)
+    throw InputError(mano->source + ": the hand model has " + std::to_string(mano->J) +
+                     " joints, the network predicts " + std::to_string(w.config.dec.npose / 6));
+  if (mano && mano->nb != w.config.dec.nbetas)
+    throw InputError(mano->source + ": the hand model has " + std::to_string(mano->nb) +
+                     " shape coefficients, the network predicts " + std::to_string(w.config.dec.nbetas));
+  if (o.backend == Backend::Cpu) return std::make_unique<NetworkCpu>(w, mano);
+  return std::make_unique<NetworkVk>(w, o, mano);
+}
+
+std::optional<ManoModel> mano_from_weights(const Weights& w) {
+  if (!w.has("mano.v_template")) return std::nullopt;
+  return mano_from_arrays(w.tensors, "mano.", w.source);
 }
 
 }  // namespace haptic

@@ -3,9 +3,11 @@
 // same outputs: the CPU reference path (Eigen) and Vulkan.
 #include "engine/context.h"
 #include "model/io/weights.h"
+#include "model/mano/mano_model.h"
 #include "model/network_io.h"
 
 #include <memory>
+#include <optional>
 #include <string>
 
 namespace haptic {
@@ -33,6 +35,12 @@ class Network {
   virtual uint64_t device_bytes() const { return 0; }
 };
 
-std::unique_ptr<Network> make_network(const Weights& w, const NetworkOptions& o);
+// With a hand model, every window also runs MANO on its outputs (pred_vertices,
+// pred_keypoints_3d, pred_keypoints_2d); on Vulkan inside the same recorded window.
+std::unique_ptr<Network> make_network(const Weights& w, const NetworkOptions& o,
+                                      const ManoModel* mano = nullptr);
+
+// The hand model a weight file carries (its mano.* tensors), if any.
+std::optional<ManoModel> mano_from_weights(const Weights& w);
 
 }  // namespace haptic

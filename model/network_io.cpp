@@ -18,4 +18,21 @@ void fill_camera_translations(NetOutputs& out, float focal_length, int image_siz
   }
 }
 
+void fill_keypoints_2d(NetOutputs& out, float focal_length, int image_size) {
+  const int N = out.N;
+  if (N == 0 || out.pred_keypoints_3d.empty()) return;
+  const size_t K = out.pred_keypoints_3d.size() / (size_t(N) * 3);
+  const float f = focal_length / float(image_size);
+  out.pred_keypoints_2d.resize(size_t(N) * K * 2);
+  for (int n = 0; n < N; ++n) {
+    const float* t = out.pred_cam_t.data() + size_t(n) * 3;
+    for (size_t k = 0; k < K; ++k) {
+      const float* X = out.pred_keypoints_3d.data() + (size_t(n) * K + k) * 3;
+      const float z = X[2] + t[2];
+      out.pred_keypoints_2d[(size_t(n) * K + k) * 2] = f * (X[0] + t[0]) / z;
+      out.pred_keypoints_2d[(size_t(n) * K + k) * 2 + 1] = f * (X[1] + t[1]) / z;
+    }
+  }
+}
+
 }  // namespace haptic

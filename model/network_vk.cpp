@@ -4,7 +4,7 @@
 
 namespace haptic {
 
-NetworkVk::NetworkVk(const Weights& w, const NetworkOptions& o) : c_(w.config) {
+NetworkVk::NetworkVk(const Weights& w, const NetworkOptions& o, const ManoModel* mano) : c_(w.config) {
   dev_ = std::make_unique<ops::Device>(o.device);
   dev_->rec().set_profiling(o.profile);
   weights_ = std::make_unique<hvk::Arena>(dev_->ctx());
@@ -22,6 +22,7 @@ NetworkVk::NetworkVk(const Weights& w, const NetworkOptions& o) : c_(w.config) {
   readout_ = load.stacked({"mano_head.decpose", "mano_head.decshape", "mano_head.deccam",
                            "mano_head.decaux"},
                           {d.npose, d.nbetas, d.ncam, d.aux_dim}, d.dim, init);
+  if (mano) mano_ = std::make_unique<ManoVk>(*mano, *dev_, *weights_);
 }
 
 std::string NetworkVk::device_name() const { return dev_->ctx().info().name; }
@@ -55,6 +56,8 @@ NetOutputs NetworkVk::run(const WindowInput& in, bool want_features) {
   hvk::Slice tok = dec_->record(g, *acts_, crop, full, in.B, in.T, L);
   record_linear(g, readout_, tok, heads, N, ref::Act::None, {}, "readout");
   ops::rot6d(g, heads, rot, uint32_t(N * J), uint32_t(J), uint32_t(R));
+  ManoVk::Out hand;
+  if (mano_) hand = mano_->record(g, *acts_, rot, 0, heads, uint32_t(d.npose), uint32_t(R), N);
   g.rec.submit();
 
   NetOutputs out;
@@ -80,6 +83,12 @@ NetOutputs NetworkVk::run(const WindowInput& in, bool want_features) {
     std::copy(ri + 9, ri + size_t(J) * 9, out.hand_pose.begin() + size_t(i) * (J - 1) * 9);
   }
   fill_camera_translations(out, c_.focal_length, c_.image_size, d.aux_dim);
+  if (mano_) {
+    const ManoModel& m = mano_->model();
+    out.pred_vertices = dev_->download(hand.vertices, size_t(N) * m.V * 3);
+    out.pred_keypoints_3d = dev_->download(hand.joints, size_t(N) * m.num_out_joints() * 3);
+    fill_keypoints_2d(out, c_.focal_length, c_.image_size);
+  }
   if (want_features) {
     auto t = dev_->download(tokens, size_t(2) * N * L * C);
     auto to_maps = [&](const float* src, std::vector<float>& dst) {

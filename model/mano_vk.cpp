@@ -1,0 +1,77 @@
+#include "model/mano_vk.h"
+
+#include "model/ref/mano_ref.h"
+
+#include <string>
+
+namespace haptic {
+
+namespace {
+constexpr int kMaxJoints = 64;  // J_MAX of kernels/mano_pose.comp
+
+hvk::Slice put(ops::Device& dev, hvk::Arena& a, const void* data, size_t bytes) {
+  hvk::Slice s = a.alloc(bytes);
+  dev.xfer().upload(s, data, bytes);
+  return s;
+}
+template <class T>
+hvk::Slice put(ops::Device& dev, hvk::Arena& a, const std::vector<T>& v) {
+  return put(dev, a, v.data(), v.size() * sizeof(T));
+}
+
+struct PosePush { uint32_t N, J, nb, r_off, b_off, ldb; };
+struct SkinPush { uint32_t N, V, J, nb, b_off, ldb; };
+struct GatherPush { uint32_t N, V, J, K; };
+}  // namespace
+
+ManoVk::ManoVk(const ManoModel& m, ops::Device& dev, hvk::Arena& w) : m_(m) {
+  m_.validate();
+  if (m_.J > kMaxJoints)
+    throw InputError(m_.source + ": " + std::to_string(m_.J) + " joints; the GPU kernel handles " +
+                     std::to_string(kMaxJoints));
+  // The joint regression folded into the model (as the CPU path does), so the per-item stage
+  // never loops over vertices.
+  ref::ManoRef folded(m_);
+  std::vector<float> jt(folded.joint_template().begin(), folded.joint_template().end());
+  std::vector<float> js(folded.joint_shapedirs().begin(), folded.joint_shapedirs().end());
+  j_template_ = put(dev, w, jt);
+  j_shapedirs_ = put(dev, w, js.empty() ? std::vector<float>(1, 0.f) : js);
+  parents_ = put(dev, w, m_.parents);
+  v_template_ = put(dev, w, m_.v_template);
+  shapedirs_ = put(dev, w, m_.shapedirs.empty() ? std::vector<float>(1, 0.f) : m_.shapedirs);
+  posedirs_ = put(dev, w, m_.posedirs);
+  weights_ = put(dev, w, m_.lbs_weights);
+  joint_map_ = put(dev, w, m_.joint_map);
+  tips_ = put(dev, w, m_.fingertips.empty() ? std::vector<int32_t>(1, 0) : m_.fingertips);
+}
+
+ManoVk::Out ManoVk::record(ops::Gpu& g, hvk::Arena& acts, const hvk::Slice& R, uint32_t r_off,
+                           const hvk::Slice& betas, uint32_t b_off, uint32_t ldb, int N) const {
+  const uint32_t V = m_.V, J = m_.J, nb = m_.nb, K = m_.num_out_joints(), P = m_.P();
+  const size_t f = sizeof(float);
+  Out o;
+  hvk::Slice A = acts.alloc(size_t(N) * J * 12 * f);
+  hvk::Slice feat = acts.alloc(size_t(N) * P * f);
+  o.joints16 = acts.alloc(size_t(N) * J * 3 * f);
+  o.vertices = acts.alloc(size_t(N) * V * 3 * f);
+  o.joints = acts.alloc(size_t(N) * K * 3 * f);
+
+  PosePush pp{uint32_t(N), J, nb, r_off, b_off, ldb};
+  const auto& pose = g.pipeline("mano_pose", 8, sizeof(pp), {32u});
+  g.dispatch_1d(pose, {hvk::in(R), hvk::in(betas), hvk::in(j_template_), hvk::in(j_shapedirs_),
+                       hvk::in(parents_), hvk::out(A), hvk::out(o.joints16), hvk::out(feat)},
+                &pp, sizeof(pp), uint64_t(N), 32, "mano pose");
+  SkinPush sp{uint32_t(N), V, J, nb, b_off, ldb};
+  const auto& skin = g.pipeline("mano_skin", 8, sizeof(sp), {64u});
+  g.dispatch_1d(skin, {hvk::in(betas), hvk::in(feat), hvk::in(A), hvk::in(v_template_),
+                       hvk::in(shapedirs_), hvk::in(posedirs_), hvk::in(weights_), hvk::out(o.vertices)},
+                &sp, sizeof(sp), uint64_t(N) * V, 64, "mano skin");
+  GatherPush gp{uint32_t(N), V, J, K};
+  const auto& gather = g.pipeline("mano_gather", 5, sizeof(gp), {64u});
+  g.dispatch_1d(gather, {hvk::in(o.joints16), hvk::in(o.vertices), hvk::in(joint_map_),
+                         hvk::in(tips_), hvk::out(o.joints)},
+                &gp, sizeof(gp), uint64_t(N) * K, 64, "mano joints");
+  return o;
+}
+
+}  // namespace haptic

@@ -1,0 +1,32 @@
+#pragma once
+// MANO linear blend skinning on Vulkan (SPEC §2), three dispatches: per item (rest joints,
+// pose feature, forward kinematics), per vertex (blend shapes, correctives, skinning), and the
+// output joints. CPU twin: model/ref/mano_ref.h.
+#include "model/mano/mano_model.h"
+#include "model/ops/device.h"
+
+namespace haptic {
+
+class ManoVk {
+ public:
+  // Uploads the model into `weights` once.
+  ManoVk(const ManoModel& m, ops::Device& dev, hvk::Arena& weights);
+  const ManoModel& model() const { return m_; }
+
+  struct Out {
+    hvk::Slice vertices;  // (N, V, 3)
+    hvk::Slice joints;    // (N, K, 3), the model's output order
+    hvk::Slice joints16;  // (N, J, 3)
+  };
+  // R: (N, J, 3, 3) row-major at element r_off; betas: row n at b_off + n·ldb (so the network's
+  // readout buffer can be read in place).
+  Out record(ops::Gpu& g, hvk::Arena& acts, const hvk::Slice& R, uint32_t r_off,
+             const hvk::Slice& betas, uint32_t b_off, uint32_t ldb, int N) const;
+
+ private:
+  ManoModel m_;
+  hvk::Slice j_template_, j_shapedirs_, parents_, v_template_, shapedirs_, posedirs_, weights_,
+      joint_map_, tips_;
+};
+
+}  // namespace haptic

@@ -1,0 +1,96 @@
+// MANO on Vulkan against the official layer's outputs (fixtures/mano_io.npz on the synthetic
+// model mano_synth.npz) and against the CPU path at random poses and betas, batch 1, 7 and 64.
+//
+// Tolerance: against the fixtures, the README's max(50 × noise__<key>, 1e-5 × max|ref|) on the
+// float64 references. Against the CPU path (double accumulation), the float32 kernel's error
+// is that of 135-term corrective sums and 16-term skinning sums of O(0.1 m) values: we allow
+// 1e-5 of the largest coordinate (≈ 2·√135·u relative with margin), far below any wrong index.
+#include "model/io/npz.h"
+#include "model/mano/synthetic_hand.h"
+#include "model/mano_vk.h"
+#include "model/ref/mano_ref.h"
+#include "tests/testutil.h"
+
+#include <Eigen/Geometry>
+
+#include <cstdio>
+#include <random>
+
+namespace haptic::test {
+namespace {
+
+struct Gpu {
+  ops::Device dev{vk()};
+  hvk::Arena weights{vk()}, acts{vk()};
+};
+
+ref::ManoOutput run_vk(const ManoModel& m, const std::vector<float>& R, const std::vector<float>& betas,
+                       int N) {
+  Gpu g;
+  ManoVk mano(m, g.dev, g.weights);
+  hvk::Slice r = g.dev.upload(R), b = g.dev.upload(betas);
+  g.dev.rec().begin();
+  auto o = mano.record(g.dev.gpu(), g.acts, r, 0, b, 0, uint32_t(m.nb), N);
+  g.dev.rec().submit();
+  ref::ManoOutput out;
+  out.N = N;
+  out.vertices = g.dev.download(o.vertices, size_t(N) * m.V * 3);
+  out.joints = g.dev.download(o.joints, size_t(N) * m.num_out_joints() * 3);
+  out.joints16 = g.dev.download(o.joints16, size_t(N) * m.J * 3);
+  return out;
+}
+
+TEST(ManoVk, MatchesFixture) {
+  HAPTIC_REQUIRE_FIXTURE(model_path, "mano_synth.npz");
+  HAPTIC_REQUIRE_FIXTURE(io_path, "mano_io.npz");
+  const ManoModel m = load_mano(model_path);
+  const ArrayMap io = read_npz(io_path);
+  const Array& pose = require(io, "full_pose", "mano_io.npz");
+  const int N = int(pose.dim(0));
+  const auto got = run_vk(m, pose.to_f32(), require(io, "betas", "mano_io.npz").to_f32(), N);
+  for (auto [key, values] : {std::pair{"vertices", &got.vertices}, {"joints", &got.joints},
+                             {"joints16", &got.joints16}}) {
+    const auto want = require(io, std::string(key) + "__f64", "mano_io.npz").to_f64();
+    const double noise = io.at(std::string("noise__") + key).to_f64()[0];
+    double mx = 0, err = 0;
+    ASSERT_EQ(values->size(), want.size()) << key;
+    for (size_t i = 0; i < want.size(); ++i) {
+      mx = std::max(mx, std::abs(want[i]));
+      err = std::max(err, std::abs(double((*values)[i]) - want[i]));
+    }
+    const double tol = std::max(50 * noise, 1e-5 * mx);
+    std::printf("  %-10s max err %.3e  tol %.3e  (noise %.2e)\n", key, err, tol, noise);
+    EXPECT_LE(err, tol) << key;
+  }
+}
+
+class ManoVkBatch : public testing::TestWithParam<int> {};
+
+TEST_P(ManoVkBatch, MatchesCpuPath) {
+  const int N = GetParam();
+  const uint64_t seed = 900 + N;
+  SCOPED_TRACE("seed " + std::to_string(seed));
+  const ManoModel m = mano_from_arrays(make_synthetic_hand(7), "mano.", "synthetic hand");
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> nd(0, 1);
+  std::vector<float> R(size_t(N) * m.J * 9), betas(size_t(N) * m.nb);
+  for (int i = 0; i < N * m.J; ++i) {
+    Eigen::Vector3d axis(nd(rng), nd(rng), nd(rng));
+    const Eigen::Matrix3d r = Eigen::AngleAxisd(0.6 * axis.norm(), axis.normalized()).toRotationMatrix();
+    for (int e = 0; e < 9; ++e) R[size_t(i) * 9 + e] = float(r(e / 3, e % 3));
+  }
+  for (auto& b : betas) b = float(nd(rng));
+  const auto want = ref::ManoRef(m).forward(R.data(), betas.data(), N);
+  const auto got = run_vk(m, R, betas, N);
+  const double tol = 1e-5 * max_abs(want.vertices);
+  const double ev = max_abs_diff(got.vertices, want.vertices);
+  const double ej = max_abs_diff(got.joints, want.joints);
+  std::printf("  N=%d vertices max err %.3e, joints %.3e, tol %.3e\n", N, ev, ej, tol);
+  EXPECT_LE(ev, tol);
+  EXPECT_LE(ej, tol);
+}
+
+INSTANTIATE_TEST_SUITE_P(Batches, ManoVkBatch, testing::Values(1, 7, 64));
+
+}  // namespace
+}  // namespace haptic::test
