@@ -16,5 +16,8 @@ Safetensors read_safetensors(const std::string& path);
 // Atomic (temporary name, then rename).
 void write_safetensors(const std::string& path, const ArrayMap& tensors,
                        const std::map<std::string, std::string>& metadata);
+// The same from borrowed arrays, so a multi-GB weight set is not copied to be written.
+void write_safetensors(const std::string& path, const std::map<std::string, const Array*>& tensors,
+                       const std::map<std::string, std::string>& metadata);
 
 }  // namespace haptic

@@ -3,6 +3,7 @@
 // state_dict keys (backbone.*, mano_head.*, mano.*) plus the configuration.
 #include "model/config.h"
 #include "model/io/array.h"
+#include "model/io/config_yaml.h"
 
 #include <string>
 #include <vector>
@@ -30,7 +31,29 @@ std::vector<TensorSpec> expected_tensors(const ModelConfig& c);
 
 // Reads a .safetensors file; its metadata configures the model; every expected tensor is
 // checked (missing ones and wrong shapes are errors naming the key and both shapes).
+// Unexpected keys (neither expected, nor mano.*, nor a known-unused official key) are errors too.
 Weights load_weights(const std::string& path);
+// dtype F32 or F16 applies to the network's floating tensors; mano.* and integer tensors are
+// written as they are. Atomic.
 void save_weights(const std::string& path, const Weights& w, DType dtype);
+
+// What load_weights checks on the tensors: every expected tensor present with its shape, and no
+// unexpected key (mano.* and the known-unused official keys are allowed). InputError naming
+// the keys and shapes otherwise.
+void check_weight_keys(const ArrayMap& tensors, const ModelConfig& c, const std::string& where);
+
+// Checkpoint keys that inference never needs and a weight file does not carry: the
+// discriminator, the shared background backbone's second copy, the ActNorm flag, optimizer
+// and EMA state.
+bool is_training_only_key(const std::string& key);
+
+// The configuration of a state_dict: every dimension from tensor shapes; head counts and the
+// training window from `hints` (a config.yaml, the checkpoint's hyper_parameters, options),
+// else the released defaults (ViT 16 heads; decoder 8 x 64; window 8), which are assumed only
+// at the released widths (ViT 1280, decoder inner 512): elsewhere a missing head count, or a
+// hint that contradicts the shapes, is an InputError naming the tensor and asking for
+// --config. Every expected tensor's shape is checked. `notes` receives a line for each value taken from a default.
+ModelConfig infer_config(const ArrayMap& tensors, const ConfigHints& hints,
+                         const std::string& where, std::vector<std::string>* notes = nullptr);
 
 }  // namespace haptic
