@@ -9,12 +9,13 @@
 // weights, so only the summation order differs there too.
 #include "model/network.h"
 #include "model/ref/network_ref.h"
-#include "tests/random_weights.h"
+#include "model/io/random_weights.h"
 #include "tests/testutil.h"
 
 #include <cstdio>
 
 namespace haptic::test {
+using haptic::random_weights;
 namespace {
 
 ModelConfig odd_config() {

@@ -1,0 +1,123 @@
+#include "model/ref/decoder_ref.h"
+
+#include "model/ref/ops_ref.h"
+
+#include <cmath>
+
+namespace haptic::ref {
+
+namespace {
+
+const std::string kT = "mano_head.transformer.";
+const std::string kL = kT + "transformer.";
+
+}  // namespace
+
+DecoderRef::DecoderRef(const Weights& w) : c_(w.config.dec) {
+  const int D = c_.dim, I = c_.inner(), Cx = c_.context_dim;
+  // The query token is a single zero scalar: Linear(1 -> D) gives exactly its bias (the weight
+  // is read for its shape only, 0·w being 0 for any finite w).
+  take(w, kT + "to_token_embedding.weight", {D, 1});
+  tok_emb_ = take(w, kT + "to_token_embedding.bias", {D});
+  const std::vector<float> pos = take(w, kT + "pos_embedding", {1, 1, D});
+  query_.resize(D);
+  for (int j = 0; j < D; ++j) query_[j] = tok_emb_[j] + pos[j];
+  pe_ = take(w, kL + "pos_enc_f.pos_table", {1, c_.pos_table_len, D});
+
+  auto self_attn = [&](const std::string& k) {
+    return SelfAttn{take_norm(w, k + ".norm", D), take_linear(w, k + ".fn.to_qkv", 3 * I, D, false),
+                    take_linear(w, k + ".fn.to_out.0", D, I, true)};
+  };
+  auto cross_attn = [&](const std::string& k) {
+    return CrossAttn{take_norm(w, k + ".norm", D), take_linear(w, k + ".fn.to_q", I, D, false),
+                     take_linear(w, k + ".fn.to_kv", 2 * I, Cx, false),
+                     take_linear(w, k + ".fn.to_out.0", D, I, true)};
+  };
+  blocks_.resize(c_.depth);
+  for (int d = 0; d < c_.depth; ++d) {
+    const std::string i = std::to_string(d);
+    Block& b = blocks_[d];
+    b.sa = self_attn(kL + "layers." + i + ".0");
+    b.sa_v.out = I;
+    b.sa_v.in = D;
+    b.sa_v.w.assign(b.sa.qkv.w.begin() + size_t(2) * I * D, b.sa.qkv.w.end());
+    b.sa.qkv = Linear{};  // q and k rows never matter for a one-token sequence
+    b.ca = cross_attn(kL + "layers." + i + ".1");
+    b.xview = self_attn(kL + "cross_view_layers." + i + ".0");
+    b.global = cross_attn(kL + "global_layers." + i + ".0");
+    const std::string f = kL + "layers." + i + ".2";
+    b.ff = FeedForward{take_norm(w, f + ".norm", D), take_linear(w, f + ".fn.net.0", c_.mlp_dim, D, true),
+                       take_linear(w, f + ".fn.net.3", D, c_.mlp_dim, true)};
+  }
+}
+
+void DecoderRef::cross(const CrossAttn& a, const float* ctx, int L, int N, const std::string& name,
+                       std::vector<float>& x, const Tap* t) const {
+  const int D = c_.dim, I = c_.inner(), Cx = c_.context_dim;
+  std::vector<float> h(size_t(N) * D), q(size_t(N) * I), kv(size_t(N) * L * 2 * I),
+      o(size_t(N) * I), y(size_t(N) * D);
+  tap(t, name + "_in", x.data(), x.size());
+  layernorm(x.data(), a.norm.g.data(), a.norm.b.data(), h.data(), N, D, c_.ln_eps);
+  linear(h.data(), a.q.w.data(), nullptr, q.data(), N, I, D);
+  linear(ctx, a.kv.w.data(), nullptr, kv.data(), N * L, 2 * I, Cx);
+  // One query per frame against that frame's L context tokens.
+  attention(q.data(), I, kv.data(), 2 * I, kv.data() + I, 2 * I, o.data(), I, N, c_.heads, 1, L,
+            c_.dim_head, float(1.0 / std::sqrt(double(c_.dim_head))));
+  linear(o.data(), a.out.w.data(), a.out.bias(), y.data(), N, D, I);
+  tap(t, name + "_out", y.data(), y.size());
+  add(x.data(), y.data(), int64_t(y.size()));
+}
+
+std::vector<float> DecoderRef::run(const float* crop_ctx, const float* full_ctx, int L, int B,
+                                   int T, const Tap* t) const {
+  const int D = c_.dim, I = c_.inner(), N = B * T;
+  const float scale = float(1.0 / std::sqrt(double(c_.dim_head)));
+  std::vector<float> x(size_t(N) * D);
+  for (int n = 0; n < N; ++n) std::copy(query_.begin(), query_.end(), x.begin() + size_t(n) * D);
+  if (t && *t) {
+    std::vector<float> e(size_t(N) * D);
+    for (int n = 0; n < N; ++n) std::copy(tok_emb_.begin(), tok_emb_.end(), e.begin() + size_t(n) * D);
+    tap(t, "tok_emb", e.data(), e.size());
+  }
+  std::vector<float> h(size_t(N) * D), in(size_t(N) * D), v(size_t(N) * I),
+      qkv(size_t(N) * 3 * I), o(size_t(N) * I), y(size_t(N) * D), m(size_t(N) * c_.mlp_dim);
+  for (size_t d = 0; d < blocks_.size(); ++d) {
+    const Block& b = blocks_[d];
+    const std::string p = "dec" + std::to_string(d) + "_";
+    // 1. Per-frame self-attention over a single token: softmax of one score is 1, so the
+    //    output is the value projection.
+    tap(t, p + "sa_in", x.data(), x.size());
+    layernorm(x.data(), b.sa.norm.g.data(), b.sa.norm.b.data(), h.data(), N, D, c_.ln_eps);
+    linear(h.data(), b.sa_v.w.data(), nullptr, v.data(), N, I, D);
+    linear(v.data(), b.sa.out.w.data(), b.sa.out.bias(), y.data(), N, D, I);
+    tap(t, p + "sa_out", y.data(), y.size());
+    add(x.data(), y.data(), int64_t(y.size()));
+    // 2. Crop cross-attention.
+    cross(b.ca, crop_ctx, L, N, p + "ca", x, t);
+    // 3. Cross-view attention over the T frames of each clip; the frame encoding enters the
+    //    norm input only, the residual adds to the un-encoded x.
+    for (int n = 0; n < N; ++n)
+      for (int j = 0; j < D; ++j)
+        in[size_t(n) * D + j] = x[size_t(n) * D + j] + pe_[size_t(n % T) * D + j];
+    tap(t, p + "xview_in", in.data(), in.size());
+    layernorm(in.data(), b.xview.norm.g.data(), b.xview.norm.b.data(), h.data(), N, D, c_.ln_eps);
+    linear(h.data(), b.xview.qkv.w.data(), nullptr, qkv.data(), N, 3 * I, D);
+    attention(qkv.data(), 3 * I, qkv.data() + I, 3 * I, qkv.data() + 2 * I, 3 * I, o.data(), I, B,
+              c_.heads, T, T, c_.dim_head, scale);
+    linear(o.data(), b.xview.out.w.data(), b.xview.out.bias(), y.data(), N, D, I);
+    tap(t, p + "xview_out", y.data(), y.size());
+    add(x.data(), y.data(), int64_t(y.size()));
+    // 4. Global cross-attention to the full frame's tokens.
+    cross(b.global, full_ctx, L, N, p + "global", x, t);
+    // 5. Feed-forward.
+    tap(t, p + "ff_in", x.data(), x.size());
+    layernorm(x.data(), b.ff.norm.g.data(), b.ff.norm.b.data(), h.data(), N, D, c_.ln_eps);
+    linear(h.data(), b.ff.fc1.w.data(), b.ff.fc1.bias(), m.data(), N, c_.mlp_dim, D, Act::Gelu);
+    linear(m.data(), b.ff.fc2.w.data(), b.ff.fc2.bias(), y.data(), N, D, c_.mlp_dim);
+    tap(t, p + "ff_out", y.data(), y.size());
+    add(x.data(), y.data(), int64_t(y.size()));
+  }
+  return x;
+}
+
+}  // namespace haptic::ref

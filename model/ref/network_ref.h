@@ -1,0 +1,36 @@
+#pragma once
+// The whole HaPTIC network on the CPU (SPEC §1), the `--backend cpu` path and the reference the
+// Vulkan network is checked against. Weights are converted to float32 once, at construction.
+#include "model/io/weights.h"
+#include "model/network_io.h"
+#include "model/ref/decoder_ref.h"
+#include "model/ref/heads_ref.h"
+#include "model/ref/tap.h"
+#include "model/ref/vit_ref.h"
+
+namespace haptic::ref {
+
+class RefNetwork {
+ public:
+  explicit RefNetwork(const Weights& w);
+  const ModelConfig& config() const { return c_; }
+
+  // One window of B clips × T frames. The crops and the full frames go through the shared ViT
+  // as one batch of 2·B·T images. Taps (see VitRef, DecoderRef) carry the suffix `_crop` /
+  // `_full` for the ViT stages.
+  NetOutputs run(const WindowInput& in, bool want_features, const Tap* t = nullptr) const;
+
+ private:
+  ModelConfig c_;
+  VitRef vit_;
+  DecoderRef dec_;
+  HeadsRef heads_;
+};
+
+NetOutputs forward_ref(const Weights& w, const WindowInput& in, bool want_features);
+
+// Throws InputError unless `in` holds B·T images of (3, image_size, image_size) each for both
+// image sets and 1 <= T <= the frame table's length.
+void check_window(const ModelConfig& c, const WindowInput& in);
+
+}  // namespace haptic::ref

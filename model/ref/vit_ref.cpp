@@ -1,0 +1,62 @@
+#include "model/ref/vit_ref.h"
+
+#include "model/ref/ops_ref.h"
+
+#include <cmath>
+
+namespace haptic::ref {
+
+VitRef::VitRef(const Weights& w) : c_(w.config.vit), image_w_(w.config.image_size) {
+  const int C = c_.embed_dim, L = c_.tokens(), p = c_.patch;
+  patch_w_ = take(w, "backbone.patch_embed.proj.weight", {C, 3, p, p});
+  patch_b_ = take(w, "backbone.patch_embed.proj.bias", {C});
+  // The class-token row is added to every patch token; no class token enters the sequence.
+  const std::vector<float> pe = take(w, "backbone.pos_embed", {1, L + 1, C});
+  pos_.resize(size_t(L) * C);
+  for (int i = 0; i < L; ++i)
+    for (int j = 0; j < C; ++j) pos_[size_t(i) * C + j] = pe[size_t(1 + i) * C + j] + pe[j];
+  blocks_.resize(c_.depth);
+  for (int d = 0; d < c_.depth; ++d) {
+    const std::string k = "backbone.blocks." + std::to_string(d);
+    Block& b = blocks_[d];
+    b.norm1 = take_norm(w, k + ".norm1", C);
+    b.norm2 = take_norm(w, k + ".norm2", C);
+    b.qkv = take_linear(w, k + ".attn.qkv", 3 * C, C, true);
+    b.proj = take_linear(w, k + ".attn.proj", C, C, true);
+    b.fc1 = take_linear(w, k + ".mlp.fc1", c_.mlp_dim, C, true);
+    b.fc2 = take_linear(w, k + ".mlp.fc2", C, c_.mlp_dim, true);
+  }
+  last_norm_ = take_norm(w, "backbone.last_norm", C);
+}
+
+std::vector<float> VitRef::run(const float* images, int n, const Tap* t) const {
+  const int C = c_.embed_dim, L = c_.tokens(), H = c_.num_heads, dh = c_.head_dim();
+  const int M = n * L;
+  std::vector<float> x(size_t(M) * C);
+  patch_embed(images, n, c_.img_h, image_w_, c_.crop_col0, c_.img_w, c_.pad, c_.patch,
+              patch_w_.data(), patch_b_.data(), C, x.data());
+  tap(t, "patch_embed", x.data(), x.size());
+  for (int i = 0; i < n; ++i) add(x.data() + size_t(i) * L * C, pos_.data(), int64_t(L) * C);
+
+  std::vector<float> h(size_t(M) * C), qkv(size_t(M) * 3 * C), att(size_t(M) * C),
+      mlp(size_t(M) * c_.mlp_dim);
+  const float scale = float(1.0 / std::sqrt(double(dh)));
+  for (size_t d = 0; d < blocks_.size(); ++d) {
+    const Block& b = blocks_[d];
+    layernorm(x.data(), b.norm1.g.data(), b.norm1.b.data(), h.data(), M, C, c_.ln_eps);
+    linear(h.data(), b.qkv.w.data(), b.qkv.bias(), qkv.data(), M, 3 * C, C);
+    // [q | k | v] side by side in each row; head h uses channels h*dh .. of each third.
+    attention(qkv.data(), 3 * C, qkv.data() + C, 3 * C, qkv.data() + 2 * C, 3 * C, att.data(), C,
+              n, H, L, L, dh, scale);
+    linear(att.data(), b.proj.w.data(), b.proj.bias(), x.data(), M, C, C, Act::None, x.data());
+    layernorm(x.data(), b.norm2.g.data(), b.norm2.b.data(), h.data(), M, C, c_.ln_eps);
+    linear(h.data(), b.fc1.w.data(), b.fc1.bias(), mlp.data(), M, c_.mlp_dim, C, Act::Gelu);
+    linear(mlp.data(), b.fc2.w.data(), b.fc2.bias(), x.data(), M, C, c_.mlp_dim, Act::None,
+           x.data());
+    if (d == 0) tap(t, "block0", x.data(), x.size());
+  }
+  layernorm(x.data(), last_norm_.g.data(), last_norm_.b.data(), h.data(), M, C, c_.ln_eps);
+  return h;
+}
+
+}  // namespace haptic::ref

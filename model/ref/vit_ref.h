@@ -1,0 +1,36 @@
+#pragma once
+// The ViT backbone on the CPU (SPEC §1): column slice, zero-padded patch embedding, position
+// rows, pre-norm blocks, final LayerNorm.
+#include "model/config.h"
+#include "model/io/weights.h"
+#include "model/ref/ref_weights.h"
+#include "model/ref/tap.h"
+
+#include <vector>
+
+namespace haptic::ref {
+
+class VitRef {
+ public:
+  explicit VitRef(const Weights& w);
+  const VitConfig& config() const { return c_; }
+
+  // `images` (n, 3, image_size, image_size) normalised, full width: the slice happens here.
+  // Returns the final-norm tokens (n, tokens, C), row-major token index r*gw + c.
+  // Taps `patch_embed` and `block0` over all n images.
+  std::vector<float> run(const float* images, int n, const Tap* t = nullptr) const;
+
+ private:
+  struct Block {
+    Norm norm1, norm2;
+    Linear qkv, proj, fc1, fc2;
+  };
+  VitConfig c_;
+  int image_w_ = 0;           // input width before the column slice
+  std::vector<float> patch_w_, patch_b_;
+  std::vector<float> pos_;    // (tokens, C): pos_embed[1 + i] + pos_embed[0]
+  std::vector<Block> blocks_;
+  Norm last_norm_;
+};
+
+}  // namespace haptic::ref
