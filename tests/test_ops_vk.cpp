@@ -23,12 +23,16 @@ constexpr double kU = 5.9604644775390625e-8;  // 2^-24
 struct MatmulCase {
   int M, N, K;
   bool bias, gelu, residual, f16;
+  ops::MatmulKernel kernel = ops::MatmulKernel::Auto;
+  uint32_t x_off = 0, ldx = 0;  // X inside a wider buffer (ldx 0: K)
 };
 
 std::string name(const MatmulCase& c) {
+  static const char* kernels[] = {"", "_generic", "_lanes", "_tiled"};
   return std::to_string(c.M) + "x" + std::to_string(c.N) + "x" + std::to_string(c.K) +
          (c.bias ? "_b" : "") + (c.gelu ? "_gelu" : "") + (c.residual ? "_res" : "") +
-         (c.f16 ? "_f16" : "");
+         (c.f16 ? "_f16" : "") + kernels[static_cast<int>(c.kernel)] +
+         (c.ldx ? "_ldx" + std::to_string(c.ldx) + "_off" + std::to_string(c.x_off) : "");
 }
 
 class MatmulVk : public testing::TestWithParam<MatmulCase> {};
@@ -55,7 +59,18 @@ TEST_P(MatmulVk, MatchesReference) {
 
   VkHarness h;
   ops::Linear l;
-  l.x = h.upload(X);
+  l.kernel = c.kernel;
+  if (c.ldx) {
+    // The same rows, strided and offset in a larger buffer filled with poison around them.
+    std::vector<float> wide(c.x_off + size_t(c.M) * c.ldx, std::nanf(""));
+    for (int m = 0; m < c.M; ++m)
+      std::copy_n(X.begin() + size_t(m) * c.K, c.K, wide.begin() + c.x_off + size_t(m) * c.ldx);
+    l.x = h.upload(wide);
+    l.x_off = c.x_off;
+    l.ldx = c.ldx;
+  } else {
+    l.x = h.upload(X);
+  }
   if (c.f16) {
     std::vector<uint16_t> padded = Wh;
     if (padded.size() % 2) padded.push_back(0);
@@ -109,6 +124,37 @@ INSTANTIATE_TEST_SUITE_P(
                     MatmulCase{129, 65, 33, true, true, true, true},
                     MatmulCase{5, 300, 17, true, false, false, true},
                     MatmulCase{9, 31, 768, true, false, false, false}),
+    [](const auto& info) { return name(info.param); });
+
+// Every kernel forced on whatever device runs the tests, so each is checked on lavapipe too:
+// the lanes kernel's vec4 path (K % 4 == 0) and its fallback (K odd, or X offset / stride not
+// a multiple of 4), register blocks partly outside M and N, the thin-row blocks (M <= 8),
+// fp16 weights with odd K·N; the tiled kernel's slab edges in M, N and K.
+constexpr auto kGeneric = ops::MatmulKernel::Generic;
+constexpr auto kLanes = ops::MatmulKernel::Lanes;
+constexpr auto kTiled = ops::MatmulKernel::Tiled;
+INSTANTIATE_TEST_SUITE_P(
+    Kernels, MatmulVk,
+    testing::Values(MatmulCase{192, 1280, 1280, true, false, true, false, kLanes},
+                    MatmulCase{192, 1280, 1280, true, false, true, false, kTiled},
+                    MatmulCase{192, 1280, 1280, true, false, true, false, kGeneric},
+                    MatmulCase{37, 300, 516, true, true, true, false, kLanes},
+                    MatmulCase{17, 129, 20, false, false, true, true, kLanes},
+                    MatmulCase{3, 257, 1028, true, false, false, true, kLanes},
+                    MatmulCase{8, 1024, 1024, true, true, false, true, kLanes},
+                    MatmulCase{5, 77, 4, true, false, true, false, kLanes},
+                    MatmulCase{1, 3, 12, false, true, false, true, kLanes},
+                    MatmulCase{7, 33, 129, true, false, true, false, kLanes},
+                    MatmulCase{129, 65, 33, true, true, true, true, kLanes},
+                    MatmulCase{20, 40, 64, true, false, false, false, kLanes, 2, 68},
+                    MatmulCase{20, 40, 64, true, false, false, false, kLanes, 4, 72},
+                    MatmulCase{20, 40, 64, true, false, false, false, kTiled, 3, 67},
+                    MatmulCase{129, 65, 33, true, true, true, true, kTiled},
+                    MatmulCase{1, 1, 1, true, true, true, false, kTiled},
+                    MatmulCase{70, 130, 17, false, false, true, false, kTiled},
+                    MatmulCase{65, 64, 64, true, false, false, true, kTiled},
+                    MatmulCase{5, 300, 17, true, false, false, true, kTiled},
+                    MatmulCase{8, 1024, 1024, true, true, false, true, kTiled}),
     [](const auto& info) { return name(info.param); });
 
 struct AttnCase {

@@ -8,23 +8,56 @@ namespace {
 struct MatmulPush {
   uint32_t M, N, K, x_off, w_off, y_off, r_off, ldx, ldy;
 };
+
+// A shader, its specialisation (local size, register block) and the Y tile of one workgroup.
+struct Plan {
+  const char* shader;
+  uint32_t lx, ly, tm, tn;
+  uint32_t cols_per_group, rows_per_group;
+};
+
+// kernels/matmul_lp.comp reads X and W as vec4 along K.
+bool lanes_fit(const Linear& a, uint32_t ldx) {
+  return a.K % 4 == 0 && ldx % 4 == 0 && a.x_off % 4 == 0;
+}
+
+Plan plan(const Gpu& g, const Linear& a, uint32_t ldx) {
+  MatmulKernel k = a.kernel;
+  if (k == MatmulKernel::Auto)
+    k = g.ctx.info().type == "cpu" ? MatmulKernel::Lanes : MatmulKernel::Tiled;
+  if (k == MatmulKernel::Lanes && lanes_fit(a, ldx)) {
+    // Lavapipe pays per element loaded into a lane, so the register block is as large as pays
+    // (measured on the ViT shapes: 4×4 12 %, 8×8 19 %, 16×16 29 %, 24×16 and 32×16 fall
+    // back to 22 % and 16 % of the FMA-peak shader as spills grow). A few rows (the decoder's
+    // per-frame tokens) take a block of their own height and more groups along N.
+    uint32_t tm = 16, tn = 16;
+    if (a.M <= 8) {
+      tm = a.M <= 1 ? 1 : a.M <= 2 ? 2 : a.M <= 4 ? 4 : 8;
+      tn = 8;
+    }
+    return {a.w_f16 ? "matmul_lp_f16w" : "matmul_lp", 8, 1, tm, tn, 8 * tn, tm};
+  }
+  if (k == MatmulKernel::Tiled) return {a.w_f16 ? "matmul_tiled_f16w" : "matmul_tiled", 16, 16, 4, 4, 64, 64};
+  // Rows of a few tokens want one row per invocation and wide workgroups along N; many rows
+  // want square 4×4 register blocks.
+  const bool thin = a.M <= 8;
+  const uint32_t lx = thin ? 64 : 8, ly = thin ? 1 : 8, tm = thin ? 1 : 4, tn = 4;
+  return {a.w_f16 ? "matmul_f16w" : "matmul", lx, ly, tm, tn, lx * tn, ly * tm};
+}
 }  // namespace
 
 void linear(Gpu& g, const Linear& a, const char* label) {
   if (a.M <= 0 || a.N <= 0 || a.K <= 0) throw std::invalid_argument("linear: empty shape");
   const uint32_t ldx = a.ldx ? a.ldx : a.K, ldy = a.ldy ? a.ldy : a.N;
   const bool bias = static_cast<bool>(a.b), res = static_cast<bool>(a.r);
-  // Rows of a few tokens (the decoder's per-frame queries) want one row per invocation and
-  // wide workgroups along N; the ViT's thousands of rows want square 4×4 register blocks.
-  const bool thin = a.M <= 8;
-  const uint32_t lx = thin ? 64 : 8, ly = thin ? 1 : 8, tm = thin ? 1 : 4, tn = 4;
+  const Plan pl = plan(g, a, ldx);
   const hvk::Pipeline& p =
-      g.pipeline(a.w_f16 ? "matmul_f16w" : "matmul", 5, sizeof(MatmulPush),
-                 {lx, ly, tm, tn, bias ? 1u : 0u, a.act == ref::Act::Gelu ? 1u : 0u, res ? 1u : 0u});
+      g.pipeline(pl.shader, 5, sizeof(MatmulPush),
+                 {pl.lx, pl.ly, pl.tm, pl.tn, bias ? 1u : 0u, a.act == ref::Act::Gelu ? 1u : 0u, res ? 1u : 0u});
   MatmulPush push{static_cast<uint32_t>(a.M), static_cast<uint32_t>(a.N), static_cast<uint32_t>(a.K),
                   a.x_off, 0, a.y_off, a.r_off, ldx, ldy};
-  uint32_t gx = (a.N + lx * tn - 1) / (lx * tn);
-  uint32_t gy = (a.M + ly * tm - 1) / (ly * tm);
+  uint32_t gx = (a.N + pl.cols_per_group - 1) / pl.cols_per_group;
+  uint32_t gy = (a.M + pl.rows_per_group - 1) / pl.rows_per_group;
   g.rec.dispatch(p, {hvk::in(a.x), hvk::in(a.w), hvk::in(bias ? a.b : g.dummy),
                      hvk::in(res ? a.r : g.dummy), hvk::out(a.y)},
                  &push, sizeof(push), gx, gy, 1, label);

@@ -31,6 +31,11 @@ class Gpu {
                    uint32_t push_bytes, uint64_t n, uint32_t local, const char* label);
 };
 
+// Which matmul kernel records a Linear. Auto picks per device and shape (model/ops/matmul.cpp);
+// the others force one, so tests can run every kernel on whatever device they have. A forced
+// kernel that cannot handle the call (alignment, subgroup size) falls back to Generic.
+enum class MatmulKernel { Auto, Generic, Lanes, Tiled };
+
 struct Linear {
   Slice x; uint32_t x_off = 0, ldx = 0;  // ldx 0: K
   Slice w; bool w_f16 = false;           // (N, K); f16: halves packed two per uint
@@ -39,6 +44,7 @@ struct Linear {
   Slice y; uint32_t y_off = 0, ldy = 0;  // ldy 0: N
   int M = 0, N = 0, K = 0;
   ref::Act act = ref::Act::None;
+  MatmulKernel kernel = MatmulKernel::Auto;
 };
 void linear(Gpu& g, const Linear& a, const char* label = "linear");
 
