@@ -1,0 +1,68 @@
+// `haptic demo`: the embedded default. Makes a synthetic video of two moving synthetic hands,
+// their boxes and a small random-weight model, runs the whole `haptic run` pipeline on it and
+// scores the result against the known trajectories. Its numbers are not real estimates.
+#include "host/command.h"
+#include "host/demo_scene.h"
+#include "host/file_hash.h"
+#include "host/run_options.h"
+#include "host/run_pipeline.h"
+
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+namespace haptic {
+namespace {
+
+const char* kBanner =
+    "haptic demo: the network here has RANDOM weights and the hand is a synthetic model, so the\n"
+    "estimates below are NOT real hand estimates; the demo exercises the whole pipeline.\n"
+    "For real results: haptic convert --checkpoint <official HaPTIC .ckpt> --mano MANO_RIGHT.pkl\n"
+    "  --out haptic.safetensors, then haptic run --video V --boxes B --weights haptic.safetensors --out DIR\n";
+
+struct DemoCli {
+  RunCli run;
+  int frames = 36;
+  uint64_t seed = 1;
+};
+
+const Command kDemo("demo", [](CLI::App& app) {
+  auto* c = app.add_subcommand("demo", "the whole pipeline on a synthetic video with a random-weight model");
+  auto o = std::make_shared<DemoCli>();
+  o->run.out = "haptic_demo";
+  c->add_option("--out", o->run.out, "output folder (default ./haptic_demo)");
+  c->add_option("--frames", o->frames, "length of the synthetic video")->check(CLI::Range(2, 2000));
+  c->add_option("--seed", o->seed, "seed of the scene, the hand model and the weights");
+  add_run_options(*c, o->run, false);
+  c->callback([o] {
+    std::fputs(kBanner, stderr);
+    namespace fs = std::filesystem;
+    const std::string inputs = (fs::path(o->run.out) / "inputs").string();
+    DemoScene scene = make_demo_scene(inputs, o->seed, o->frames);
+    RunCli cli = o->run;
+    cli.video = scene.video;
+    cli.boxes = scene.boxes;
+    cli.weights = scene.weights;
+    LoadedModel m = load_model(cli);
+    RunOptions opts = to_run_options(cli);
+    opts.summary_extra["weights"] = {{"path", scene.weights}, {"fnv1a64", file_hash_fnv1a64(scene.weights)},
+                                     {"note", "random weights: not real estimates"}};
+    opts.summary_extra["hand_model"] = m.mano.source;
+    opts.summary_extra["backend"] = cli.backend;
+    opts.summary_extra["demo"] = true;
+    RunResult r = run_video(opts, *m.net, m.mano);
+    std::printf("demo: %lld frames, %zu tracks on %s (%s); network %.2f frames/s\n",
+                (long long)r.frames, r.tracks.size(), m.net->device_name().c_str(), cli.backend.c_str(),
+                r.times.network > 0 ? r.frames / r.times.network : 0.0);
+    std::printf("outputs in %s:", o->run.out.c_str());
+    for (const auto& t : r.tracks)
+      std::printf(" %s.npz %s.json %s.glb%s", t.id.c_str(), t.id.c_str(), t.id.c_str(),
+                  cli.no_videos ? "" : (" " + t.id + "_side.mp4").c_str());
+    std::printf("%s summary.json\n", cli.no_videos ? "" : " overlay.mp4");
+    std::printf("score against the true paths: haptic eval --pred %s --gt %s\n", o->run.out.c_str(),
+                scene.truth.c_str());
+  });
+});
+
+}  // namespace
+}  // namespace haptic

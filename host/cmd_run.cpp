@@ -1,0 +1,33 @@
+// `haptic run`: a video (file or folder of images) and its hand boxes in, per-track 4D hand
+// trajectories and their files out (SPEC §3-§5).
+#include "host/command.h"
+#include "host/file_hash.h"
+#include "host/run_options.h"
+#include "host/run_pipeline.h"
+
+#include <cstdio>
+#include <memory>
+
+namespace haptic {
+namespace {
+
+const Command kRun("run", [](CLI::App& app) {
+  auto* c = app.add_subcommand("run", "video + boxes in, 4D hand trajectories out");
+  auto o = std::make_shared<RunCli>();
+  add_run_options(*c, *o, true);
+  c->callback([o] {
+    LoadedModel m = load_model(*o);
+    RunOptions opts = to_run_options(*o);
+    opts.summary_extra["weights"] = {{"path", o->weights}, {"fnv1a64", file_hash_fnv1a64(o->weights)}};
+    opts.summary_extra["hand_model"] = m.mano.source;
+    opts.summary_extra["backend"] = o->backend;
+    RunResult r = run_video(opts, *m.net, m.mano);
+    if (!o->quiet)
+      std::fprintf(stderr, "haptic run: %lld frames, %zu track(s) -> %s (network %.2f frames/s on %s)\n",
+                   (long long)r.frames, r.tracks.size(), opts.out.c_str(),
+                   r.times.network > 0 ? r.frames / r.times.network : 0.0, m.net->device_name().c_str());
+  });
+});
+
+}  // namespace
+}  // namespace haptic

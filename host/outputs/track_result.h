@@ -1,0 +1,34 @@
+#pragma once
+// One hand track's results over a whole video, in camera space, as `haptic run` writes them
+// (SPEC §5). For a left hand every camera-space array is already mirrored back and the faces'
+// winding reversed.
+#include "host/boxes_file.h"
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace haptic {
+
+struct TrackResult {
+  std::string id;
+  bool left = false;
+  int frames = 0;                     // T
+  int V = 0, K = 0;                   // vertices, output joints (21)
+  std::vector<uint8_t> valid;         // (T) 1 where the frame has a result
+  std::vector<uint8_t> interpolated;  // (T) 1 where the box was filled in from neighbours
+  std::vector<float> boxes;           // (T, 4) tight boxes after gap filling, pixels
+  std::vector<float> global_orient;   // (T, 3, 3)
+  std::vector<float> hand_pose;       // (T, 15, 3, 3)
+  std::vector<float> betas;           // (T, 10)
+  std::vector<float> pred_cam;        // (T, 3)
+  std::vector<float> depth;           // (T) after chaining
+  std::vector<float> transl;          // (T, 3) camera-space translation
+  std::vector<float> joints;          // (T, K, 3) camera space, metres, OpenPose order
+  std::vector<float> vertices;        // (T, V, 3) camera space, metres
+  std::vector<float> keypoints_2d;    // (T, K, 2) pixels
+  std::vector<int64_t> faces;         // (F, 3)
+  Intrinsics intr;
+};
+
+}  // namespace haptic

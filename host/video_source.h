@@ -1,0 +1,44 @@
+#pragma once
+// Frames of a video file (anything Debian's OpenCV reads: mp4, avi, mkv, ...) or of a folder of
+// images sorted by name, decoded in order as RGB.
+#include <opencv2/core.hpp>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace cv { class VideoCapture; }
+
+namespace haptic {
+
+class VideoSource {
+ public:
+  // Opens the video or folder and counts its frames (a video is read through once, since
+  // container frame counts are often wrong). Errors name the path and what was found.
+  explicit VideoSource(const std::string& path);
+  ~VideoSource();
+
+  int64_t frames() const { return frames_; }
+  int width() const { return width_; }
+  int height() const { return height_; }
+  double fps() const { return fps_; }
+  const std::string& path() const { return path_; }
+
+  // Rewinds to the first frame.
+  void restart();
+  // The next frame as 8-bit RGB; false after the last. A frame that cannot be decoded, or a
+  // video that ends before the counted frames, is an InputError naming the frame: results for
+  // a video that cannot be read whole would not line up with its boxes.
+  bool next(cv::Mat& rgb);
+  int64_t position() const { return pos_; }
+
+ private:
+  std::string path_;
+  std::vector<std::string> images_;  // folder mode
+  std::unique_ptr<cv::VideoCapture> cap_;
+  int64_t frames_ = 0, pos_ = 0;
+  int width_ = 0, height_ = 0;
+  double fps_ = 30;
+};
+
+}  // namespace haptic
