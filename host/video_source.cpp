@@ -7,7 +7,12 @@
 #include <opencv2/videoio.hpp>
 
 #include <algorithm>
+#include <cstdio>
 #include <filesystem>
+#include <mutex>
+
+#include <fcntl.h>
+#include <unistd.h>
 
 namespace haptic {
 
@@ -20,6 +25,38 @@ bool is_image(const fs::path& p) {
   return e == ".png" || e == ".jpg" || e == ".jpeg" || e == ".bmp" || e == ".tif" ||
          e == ".tiff" || e == ".webp" || e == ".ppm" || e == ".pgm";
 }
+
+// FFmpeg and OpenCV's other backends print their own diagnostics on stderr when a file is
+// not a video; the user gets one clear error from us instead, so stderr is muted while a file
+// is opened and counted. Descriptor 2 belongs to the whole process and `haptic batch` opens
+// videos on several threads, so the first opener mutes and the last one restores.
+class QuietStderr {
+ public:
+  QuietStderr() {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (depth_++ > 0) return;
+    std::fflush(stderr);
+    saved_ = dup(2);
+    int null = open("/dev/null", O_WRONLY);
+    if (saved_ >= 0 && null >= 0) dup2(null, 2);
+    if (null >= 0) close(null);
+  }
+  ~QuietStderr() {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (--depth_ > 0) return;
+    std::fflush(stderr);
+    if (saved_ >= 0) {
+      dup2(saved_, 2);
+      close(saved_);
+      saved_ = -1;
+    }
+  }
+
+ private:
+  static inline std::mutex mu_;
+  static inline int depth_ = 0;
+  static inline int saved_ = -1;
+};
 
 cv::Mat to_rgb(const cv::Mat& bgr) {
   cv::Mat rgb;
@@ -50,14 +87,17 @@ VideoSource::VideoSource(const std::string& path) : path_(path) {
     frames_ = int64_t(images_.size());
     return;
   }
-  cap_ = std::make_unique<cv::VideoCapture>(path);
-  if (!cap_->isOpened())
-    throw InputError(path + ": cannot open the video (not a format OpenCV's FFmpeg reads, or damaged)");
-  width_ = int(cap_->get(cv::CAP_PROP_FRAME_WIDTH));
-  height_ = int(cap_->get(cv::CAP_PROP_FRAME_HEIGHT));
-  double fps = cap_->get(cv::CAP_PROP_FPS);
-  if (fps > 0 && fps < 1000) fps_ = fps;
-  while (cap_->grab()) ++frames_;
+  {
+    QuietStderr quiet;
+    cap_ = std::make_unique<cv::VideoCapture>(path, cv::CAP_FFMPEG);
+    if (!cap_->isOpened())
+      throw InputError(path + ": cannot open the video (not a format OpenCV's FFmpeg reads, or damaged)");
+    width_ = int(cap_->get(cv::CAP_PROP_FRAME_WIDTH));
+    height_ = int(cap_->get(cv::CAP_PROP_FRAME_HEIGHT));
+    double fps = cap_->get(cv::CAP_PROP_FPS);
+    if (fps > 0 && fps < 1000) fps_ = fps;
+    while (cap_->grab()) ++frames_;
+  }
   if (frames_ == 0 || width_ <= 0 || height_ <= 0)
     throw InputError(path + ": the video has no decodable frames");
   restart();
@@ -68,7 +108,8 @@ VideoSource::~VideoSource() = default;
 void VideoSource::restart() {
   pos_ = 0;
   if (cap_) {
-    cap_ = std::make_unique<cv::VideoCapture>(path_);
+    QuietStderr quiet;
+    cap_ = std::make_unique<cv::VideoCapture>(path_, cv::CAP_FFMPEG);
     if (!cap_->isOpened()) throw InputError(path_ + ": cannot reopen the video");
   }
 }

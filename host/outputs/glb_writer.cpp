@@ -88,7 +88,9 @@ void write_track_glb(const std::string& path, const TrackResult& t, float fps,
 
   const int V = t.V;
   const int64_t F = int64_t(t.faces.size() / 3);
-  const auto time_of = [&](int f) { return float(f) / fps; };
+  // Frame f is shown from (f - 1/2) / fps to (f + 1/2) / fps: a viewer that samples at exactly
+  // f / fps then gets frame f, whatever the float rounding of the key times.
+  const auto time_of = [&](int f) { return f == 0 ? 0.f : (float(f) - 0.5f) / fps; };
 
   tinygltf::Model m;
   m.asset.version = "2.0";
@@ -125,7 +127,7 @@ void write_track_glb(const std::string& path, const TrackResult& t, float fps,
 
   tinygltf::Animation anim;
   anim.name = "trajectory";
-  const float t_end = time_of(t.frames - 1);
+  const float t_end = (float(t.frames) - 0.5f) / fps;
   const int chunk = options.max_targets_per_mesh;
   const int n_chunks = int((frames.size() + chunk - 1) / chunk);
   for (int ci = 0; ci < n_chunks; ++ci) {
@@ -182,10 +184,11 @@ void write_track_glb(const std::string& path, const TrackResult& t, float fps,
     // Scale: a key wherever this chunk's visibility changes, plus both ends.
     std::vector<float> st, sv;
     int prev = -1;
-    for (int f = 0; f < t.frames; ++f) {
-      const bool vis = t.valid[f] && f >= frames[first] && f <= frames[last - 1];
-      if (int(vis) != prev || f == t.frames - 1) {
-        st.push_back(time_of(f));
+    for (int f = 0; f <= t.frames; ++f) {
+      const bool end = f == t.frames;
+      const bool vis = !end ? t.valid[f] && f >= frames[first] && f <= frames[last - 1] : prev == 1;
+      if (int(vis) != prev || end) {
+        st.push_back(end ? t_end : time_of(f));
         const float s = vis ? 1.f : 0.f;
         sv.insert(sv.end(), {s, s, s});
         prev = int(vis);

@@ -3,8 +3,10 @@
 // viewers, written with tinygltf.
 //
 // Layout. Every valid frame is one morph target holding that frame's exact positions and
-// normals; the animation sets the weights one-hot per frame with STEP interpolation (time =
-// frame / fps), so each frame shows exactly its mesh. WebGL2 guarantees only 256 texture-array
+// normals; the animation sets the weights one-hot per frame with STEP interpolation, so each
+// frame shows exactly its mesh. Frame f is shown from (f - 1/2) / fps to (f + 1/2) / fps (the
+// first from 0, the last until (T - 1/2) / fps), so that a viewer sampling at exactly f / fps
+// gets frame f despite the float rounding of key times. WebGL2 guarantees only 256 texture-array
 // layers, which three.js uses for morph targets, so frames are split into chunks of at most
 // `max_targets_per_mesh`, one mesh and node per chunk; a STEP scale animation shows a chunk's
 // node (scale 1) only during its own valid frames and hides it (scale 0) otherwise, which also

@@ -1,6 +1,7 @@
 #include "host/outputs/video_file.h"
 
 #include "model/io/array.h"
+#include "model/io/atomic_file.h"
 
 #include <atomic>
 #include <cerrno>
@@ -42,6 +43,7 @@ Mp4Writer::Mp4Writer(const std::string& path, cv::Size frame_size, double fps)
                      std::to_string(frame_size.height) + ", expected at least 2x2");
   if (!(fps > 0)) throw InputError(path + ": frame rate " + std::to_string(fps) + ", expected > 0");
   out_size_ = {frame_size.width & ~1, frame_size.height & ~1};
+  register_temporary(tmp_);
   for (const char* cc : {"avc1", "mp4v"}) {
     if (writer_.open(tmp_, cv::CAP_FFMPEG, cv::VideoWriter::fourcc(cc[0], cc[1], cc[2], cc[3]), fps,
                      out_size_, true)) {
@@ -51,6 +53,7 @@ Mp4Writer::Mp4Writer(const std::string& path, cv::Size frame_size, double fps)
     std::error_code ignored;
     std::filesystem::remove(tmp_, ignored);
   }
+  unregister_temporary(tmp_);
   throw InputError(path + ": cannot open an mp4 video writer (H.264 or MPEG-4) for " + tmp_ +
                    " (does the folder exist and is it writable?)");
 }
@@ -60,6 +63,7 @@ Mp4Writer::~Mp4Writer() {
   writer_.release();
   std::error_code ignored;
   std::filesystem::remove(tmp_, ignored);
+  unregister_temporary(tmp_);
 }
 
 void Mp4Writer::write(const cv::Mat& bgr) {
@@ -85,6 +89,7 @@ void Mp4Writer::finish() {
   if (ec)
     throw InputError(path_ + ": cannot rename the finished temporary video into place (" +
                      ec.message() + ")");
+  unregister_temporary(tmp_);
   done_ = true;
 }
 
