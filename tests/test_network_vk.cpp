@@ -108,3 +108,36 @@ INSTANTIATE_TEST_SUITE_P(Windows, NetworkVk,
 
 }  // namespace
 }  // namespace haptic::test
+
+namespace haptic::test {
+namespace {
+
+// fp16 weight storage against the float32 model: every matmul weight rounded to half (relative
+// error up to 2^-11 ≈ 4.9e-4 each) perturbs the outputs by a few 1e-4 of their scale through
+// these few layers; we allow 1e-2 of each output's largest magnitude (measured below ~2e-3).
+// The fp32 comparison above stays at 2e-5, so a broken half decode still fails one of the two.
+TEST(NetworkVkF16, CloseToFloat32Model) {
+  const uint64_t seed = 777;
+  SCOPED_TRACE("seed " + std::to_string(seed));
+  const ModelConfig c = odd_config();
+  const Weights w = random_weights(c, seed);
+  NetworkOptions o;
+  o.backend = Backend::Vulkan;
+  o.f16_weights = true;
+  auto half = make_network(w, o);
+  ref::RefNetwork full(w);
+  const WindowInput in = random_window(c, 2, 3, seed + 1);
+  const NetOutputs g = half->run(in, false), r = full.run(in, false);
+  for (auto [name, a, b] : {std::tuple{"token_out", &g.token_out, &r.token_out},
+                            {"pred_hand_pose_6d", &g.pred_hand_pose_6d, &r.pred_hand_pose_6d},
+                            {"betas", &g.betas, &r.betas},
+                            {"pred_cam", &g.pred_cam, &r.pred_cam},
+                            {"pred_depth", &g.pred_depth, &r.pred_depth}}) {
+    const double tol = 1e-2 * max_abs(*b), err = max_abs_diff(*a, *b);
+    std::printf("  fp16 %-18s max err %.3e (%.2e of max)  tol %.3e\n", name, err, err / max_abs(*b), tol);
+    EXPECT_LE(err, tol) << name;
+  }
+}
+
+}  // namespace
+}  // namespace haptic::test
