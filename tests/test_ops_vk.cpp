@@ -253,7 +253,8 @@ TEST_P(LayerNormVk, MatchesReference) {
   h.rec.submit();
   auto got = h.download(sy, x.size());
   // Normalised values are O(3); mean and variance are sums of `cols` terms: √cols·u relative.
-  double tol = 16 * std::sqrt(double(cols)) * kU * 4.0 + 8 * kU * max_abs(ref);
+  // (Measured ≤ 5e-7; an unbiased variance, the classic slip, moves 3×5000 by 1.7e-4.)
+  double tol = 2 * std::sqrt(double(cols)) * kU * 4.0 + 8 * kU * max_abs(ref);
   double err = max_abs_diff(got, ref);
   std::printf("layernorm %dx%d: max error %.3g (tolerance %.3g)\n", rows, cols, err, tol);
   EXPECT_LE(err, tol);
