@@ -11,6 +11,9 @@ namespace hvk {
 namespace {
 
 std::atomic<uint64_t> g_validation_messages{0};
+// The instance of the newest live Context: volk's function table must point at a live
+// instance after list_devices() destroys its temporary one.
+std::atomic<VkInstance> g_live_instance{VK_NULL_HANDLE};
 
 VKAPI_ATTR VkBool32 VKAPI_CALL on_validation(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
                                              VkDebugUtilsMessageTypeFlagsEXT,
@@ -103,7 +106,10 @@ VkInstance make_instance(bool validate, bool* debug_utils) {
     throw Error("no Vulkan driver found (vkCreateInstance: VK_ERROR_INCOMPATIBLE_DRIVER); install "
                 "a driver such as Debian's mesa-vulkan-drivers, or use --backend cpu");
   HVK_CHECK(r);
-  volkLoadInstanceOnly(inst);
+  // Device functions too, through the loader's dispatching trampolines rather than
+  // volkLoadDevice's per-device pointers: volk's table is global, and a process may hold
+  // several contexts (tests, a second device) at once.
+  volkLoadInstance(inst);
   return inst;
 }
 
@@ -172,6 +178,7 @@ std::vector<DeviceInfo> Context::list_devices() {
   auto pds = physical_devices(inst);
   for (uint32_t i = 0; i < pds.size(); ++i) out.push_back(describe(pds[i], i));
   vkDestroyInstance(inst, nullptr);
+  if (VkInstance live = g_live_instance.load()) volkLoadInstance(live);
   return out;
 }
 
@@ -276,10 +283,10 @@ Context::Context(const ContextOptions& options) {
     di.enabledExtensionCount = static_cast<uint32_t>(exts.size());
     di.ppEnabledExtensionNames = exts.data();
     HVK_CHECK(vkCreateDevice(physical_, &di, nullptr, &device_));
-    volkLoadDevice(device_);
     vkGetDeviceQueue(device_, queue_family_, 0, &queue_);
     VkFenceCreateInfo fi{VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
     HVK_CHECK(vkCreateFence(device_, &fi, nullptr, &fence_));
+    g_live_instance.store(instance_);
   } catch (...) {
     if (device_) vkDestroyDevice(device_, nullptr);
     if (messenger_) vkDestroyDebugUtilsMessengerEXT(instance_, messenger_, nullptr);
@@ -289,6 +296,8 @@ Context::Context(const ContextOptions& options) {
 }
 
 Context::~Context() {
+  VkInstance self = instance_;
+  g_live_instance.compare_exchange_strong(self, VK_NULL_HANDLE);
   if (device_) {
     vkDeviceWaitIdle(device_);
     vkDestroyFence(device_, fence_, nullptr);
