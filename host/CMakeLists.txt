@@ -13,4 +13,4 @@ target_link_libraries(haptic_host PUBLIC haptic_model ${OpenCV_LIBS} CLI11::CLI1
 target_include_directories(haptic_host PUBLIC ${OpenCV_INCLUDE_DIRS})
 
 add_executable(haptic main.cpp ${HAPTIC_CMD_SRC})
-target_link_libraries(haptic PRIVATE haptic_host)
+target_link_libraries(haptic PRIVATE haptic_host haptic_bench_lib)

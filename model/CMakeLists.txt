@@ -9,7 +9,11 @@ target_link_libraries(haptic_formats PUBLIC nlohmann_json::nlohmann_json PRIVATE
 
 file(GLOB HAPTIC_REF_SRC CONFIGURE_DEPENDS ref/*.cpp)
 add_library(haptic_ref STATIC ${HAPTIC_REF_SRC})
-target_link_libraries(haptic_ref PUBLIC haptic_formats Eigen3::Eigen OpenMP::OpenMP_CXX)
+# OpenBLAS by its own name: Debian's generic libblas.so.3 may be the netlib reference (~100x
+# slower). model/ref/gemm.cpp checks at run time which kernels it uses.
+pkg_check_modules(OPENBLAS REQUIRED IMPORTED_TARGET openblas)
+target_link_libraries(haptic_ref PUBLIC haptic_formats Eigen3::Eigen OpenMP::OpenMP_CXX
+                      PRIVATE PkgConfig::OPENBLAS)
 
 file(GLOB HAPTIC_MODEL_SRC CONFIGURE_DEPENDS *.cpp ops/*.cpp)
 list(REMOVE_ITEM HAPTIC_MODEL_SRC "${CMAKE_CURRENT_SOURCE_DIR}/config.cpp"

@@ -1,6 +1,7 @@
 #include "model/network.h"
 
 #include "model/network_vk.h"
+#include "model/ref/gemm.h"
 #include "model/ref/mano_ref.h"
 #include "model/ref/network_ref.h"
 
@@ -41,7 +42,7 @@ class NetworkCpu : public Network {
     return out;
   }
   std::string device_name() const override {
-    return "cpu (Eigen, " + std::to_string(std::thread::hardware_concurrency()) + " threads)";
+    return "cpu (" + ref::gemm_description() + ")";
   }
 
  private:

@@ -18,6 +18,14 @@ void fill_camera_translations(NetOutputs& out, float focal_length, int image_siz
   }
 }
 
+std::vector<float> tokens_to_feature_maps(const float* src, int N, int L, int C) {
+  std::vector<float> dst(size_t(N) * C * L);
+  for (int n = 0; n < N; ++n)
+    for (int l = 0; l < L; ++l)
+      for (int ch = 0; ch < C; ++ch) dst[(size_t(n) * C + ch) * L + l] = src[(size_t(n) * L + l) * C + ch];
+  return dst;
+}
+
 void fill_keypoints_2d(NetOutputs& out, float focal_length, int image_size) {
   const int N = out.N;
   if (N == 0 || out.pred_keypoints_3d.empty()) return;

@@ -38,6 +38,9 @@ struct NetOutputs {
 // depth (SPEC §1 writes (tx, ty, aux)).
 void fill_camera_translations(NetOutputs& out, float focal_length, int image_size, int aux_dim);
 
+// The ViT's tokens (N, L, C) as the official feature maps (N, C, gh, gw), L = gh·gw.
+std::vector<float> tokens_to_feature_maps(const float* tokens, int N, int L, int C);
+
 // pred_keypoints_2d from pred_keypoints_3d and pred_cam_t: f'·(X + t)/(Z + tz) with
 // f' = focal / image_size, principal point 0 (normalised crop units).
 void fill_keypoints_2d(NetOutputs& out, float focal_length, int image_size);

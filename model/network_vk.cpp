@@ -91,15 +91,8 @@ NetOutputs NetworkVk::run(const WindowInput& in, bool want_features) {
   }
   if (want_features) {
     auto t = dev_->download(tokens, size_t(2) * N * L * C);
-    auto to_maps = [&](const float* src, std::vector<float>& dst) {
-      dst.resize(size_t(N) * C * L);
-      for (int n = 0; n < N; ++n)
-        for (int l = 0; l < L; ++l)
-          for (int ch = 0; ch < C; ++ch)
-            dst[(size_t(n) * C + ch) * L + l] = src[(size_t(n) * L + l) * C + ch];
-    };
-    to_maps(t.data(), out.feat_crop);
-    to_maps(t.data() + size_t(N) * L * C, out.feat_full);
+    out.feat_crop = tokens_to_feature_maps(t.data(), N, L, C);
+    out.feat_full = tokens_to_feature_maps(t.data() + size_t(N) * L * C, N, L, C);
   }
   return out;
 }

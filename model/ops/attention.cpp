@@ -1,5 +1,6 @@
 #include "model/ops/ops.h"
 
+#include <cstdlib>
 #include <stdexcept>
 #include <string>
 
@@ -18,14 +19,29 @@ void attention(Gpu& g, const Attention& a, const char* label) {
     throw std::invalid_argument("attention: head dimension " + std::to_string(a.dh) +
                                 " exceeds the kernel's " + std::to_string(kMaxHeadDim));
   const uint32_t inner = static_cast<uint32_t>(a.heads * a.dh);
-  const hvk::Pipeline& p = g.pipeline("attention", 4, sizeof(AttnPush), {64u, 64u});
   AttnPush push{static_cast<uint32_t>(a.batch), static_cast<uint32_t>(a.heads),
                 static_cast<uint32_t>(a.Lq), static_cast<uint32_t>(a.Lk),
                 static_cast<uint32_t>(a.dh), a.q_off, a.k_off, a.v_off, a.o_off,
                 a.ldq ? a.ldq : inner, a.ldk ? a.ldk : inner, a.ldv ? a.ldv : inner,
                 a.ldo ? a.ldo : inner, a.scale};
-  // A workgroup per query row and head.
   uint64_t n = static_cast<uint64_t>(a.batch) * a.heads * a.Lq;
+  // CPU devices (lavapipe): an invocation per query row, vec4 loads, no barriers
+  // (kernels/attention_rows.comp), where every offset and stride allows vec4s.
+  const bool vec4s = a.dh % 4 == 0 && push.ldq % 4 == 0 && push.ldk % 4 == 0 &&
+                     push.ldv % 4 == 0 && push.ldo % 4 == 0 && a.q_off % 4 == 0 &&
+                     a.k_off % 4 == 0 && a.v_off % 4 == 0 && a.o_off % 4 == 0;
+  // HAPTIC_ATTENTION_KERNEL=generic|rows forces one, for benchmarks comparing them.
+  const char* force = std::getenv("HAPTIC_ATTENTION_KERNEL");
+  const bool rows = force ? std::string(force) == "rows" : g.ctx.info().type == "cpu";
+  if (rows && vec4s) {
+    const hvk::Pipeline& p =
+        g.pipeline("attention_rows", 4, sizeof(AttnPush), {64u, uint32_t(a.dh / 4)});
+    g.dispatch_1d(p, {hvk::in(a.q), hvk::in(a.k), hvk::in(a.v), hvk::out(a.o)}, &push,
+                  sizeof(push), n, 64, label);
+    return;
+  }
+  // A workgroup per query row and head.
+  const hvk::Pipeline& p = g.pipeline("attention", 4, sizeof(AttnPush), {64u, 64u});
   g.dispatch_1d(p, {hvk::in(a.q), hvk::in(a.k), hvk::in(a.v), hvk::out(a.o)}, &push,
                 sizeof(push), n, 1, label);
 }

@@ -28,9 +28,12 @@ DecoderRef::DecoderRef(const Weights& w) : c_(w.config.dec) {
     return SelfAttn{take_norm(w, k + ".norm", D), take_linear(w, k + ".fn.to_qkv", 3 * I, D, false),
                     take_linear(w, k + ".fn.to_out.0", D, I, true)};
   };
-  auto cross_attn = [&](const std::string& k) {
+  ca_kv_.w.reserve(size_t(c_.depth) * 2 * I * Cx);
+  global_kv_.w.reserve(size_t(c_.depth) * 2 * I * Cx);
+  auto cross_attn = [&](const std::string& k, StackedKv& kv) {
+    const Linear l = take_linear(w, k + ".fn.to_kv", 2 * I, Cx, false);
+    kv.w.insert(kv.w.end(), l.w.begin(), l.w.end());
     return CrossAttn{take_norm(w, k + ".norm", D), take_linear(w, k + ".fn.to_q", I, D, false),
-                     take_linear(w, k + ".fn.to_kv", 2 * I, Cx, false),
                      take_linear(w, k + ".fn.to_out.0", D, I, true)};
   };
   blocks_.resize(c_.depth);
@@ -42,30 +45,38 @@ DecoderRef::DecoderRef(const Weights& w) : c_(w.config.dec) {
     b.sa_v.in = D;
     b.sa_v.w.assign(b.sa.qkv.w.begin() + size_t(2) * I * D, b.sa.qkv.w.end());
     b.sa.qkv = Linear{};  // q and k rows never matter for a one-token sequence
-    b.ca = cross_attn(kL + "layers." + i + ".1");
+    b.ca = cross_attn(kL + "layers." + i + ".1", ca_kv_);
     b.xview = self_attn(kL + "cross_view_layers." + i + ".0");
-    b.global = cross_attn(kL + "global_layers." + i + ".0");
+    b.global = cross_attn(kL + "global_layers." + i + ".0", global_kv_);
     const std::string f = kL + "layers." + i + ".2";
     b.ff = FeedForward{take_norm(w, f + ".norm", D), take_linear(w, f + ".fn.net.0", c_.mlp_dim, D, true),
                        take_linear(w, f + ".fn.net.3", D, c_.mlp_dim, true)};
   }
 }
 
-void DecoderRef::cross(const CrossAttn& a, const float* ctx, int L, int N, const std::string& name,
-                       std::vector<float>& x, const Tap* t) const {
-  const int D = c_.dim, I = c_.inner(), Cx = c_.context_dim;
-  std::vector<float> h(size_t(N) * D), q(size_t(N) * I), kv(size_t(N) * L * 2 * I),
-      o(size_t(N) * I), y(size_t(N) * D);
+void DecoderRef::cross(const CrossAttn& a, const float* kv, int ld, int L, int N,
+                       const std::string& name, std::vector<float>& x, const Tap* t) const {
+  const int D = c_.dim, I = c_.inner();
+  std::vector<float> h(size_t(N) * D), q(size_t(N) * I), o(size_t(N) * I);
   tap(t, name + "_in", x.data(), x.size());
   layernorm(x.data(), a.norm.g.data(), a.norm.b.data(), h.data(), N, D, c_.ln_eps);
   linear(h.data(), a.q.w.data(), nullptr, q.data(), N, I, D);
-  linear(ctx, a.kv.w.data(), nullptr, kv.data(), N * L, 2 * I, Cx);
   // One query per frame against that frame's L context tokens.
-  attention(q.data(), I, kv.data(), 2 * I, kv.data() + I, 2 * I, o.data(), I, N, c_.heads, 1, L,
-            c_.dim_head, float(1.0 / std::sqrt(double(c_.dim_head))));
-  linear(o.data(), a.out.w.data(), a.out.bias(), y.data(), N, D, I);
-  tap(t, name + "_out", y.data(), y.size());
-  add(x.data(), y.data(), int64_t(y.size()));
+  attention(q.data(), I, kv, ld, kv + I, ld, o.data(), I, N, c_.heads, 1, L, c_.dim_head,
+            float(1.0 / std::sqrt(double(c_.dim_head))));
+  residual_out(a.out, o.data(), N, name, x, t);
+}
+
+void DecoderRef::residual_out(const Linear& l, const float* in, int N, const std::string& name,
+                              std::vector<float>& x, const Tap* t) const {
+  if (t && *t) {
+    std::vector<float> y(size_t(N) * l.out);
+    linear(in, l.w.data(), l.bias(), y.data(), N, l.out, l.in);
+    tap(t, name + "_out", y.data(), y.size());
+    add(x.data(), y.data(), int64_t(y.size()));
+  } else {
+    linear(in, l.w.data(), l.bias(), x.data(), N, l.out, l.in, Act::None, x.data());
+  }
 }
 
 std::vector<float> DecoderRef::run(const float* crop_ctx, const float* full_ctx, int L, int B,
@@ -79,8 +90,15 @@ std::vector<float> DecoderRef::run(const float* crop_ctx, const float* full_ctx,
     for (int n = 0; n < N; ++n) std::copy(tok_emb_.begin(), tok_emb_.end(), e.begin() + size_t(n) * D);
     tap(t, "tok_emb", e.data(), e.size());
   }
+  // Keys and values of every block's cross-attentions: two products per window.
+  const int Cx = c_.context_dim, KV = int(blocks_.size()) * 2 * I;
+  const size_t kv_size = size_t(N) * L * KV;
+  if (kv_crop_.size() < kv_size) kv_crop_.resize(kv_size);
+  if (kv_full_.size() < kv_size) kv_full_.resize(kv_size);
+  linear(crop_ctx, ca_kv_.w.data(), nullptr, kv_crop_.data(), N * L, KV, Cx);
+  linear(full_ctx, global_kv_.w.data(), nullptr, kv_full_.data(), N * L, KV, Cx);
   std::vector<float> h(size_t(N) * D), in(size_t(N) * D), v(size_t(N) * I),
-      qkv(size_t(N) * 3 * I), o(size_t(N) * I), y(size_t(N) * D), m(size_t(N) * c_.mlp_dim);
+      qkv(size_t(N) * 3 * I), o(size_t(N) * I), m(size_t(N) * c_.mlp_dim);
   for (size_t d = 0; d < blocks_.size(); ++d) {
     const Block& b = blocks_[d];
     const std::string p = "dec" + std::to_string(d) + "_";
@@ -89,11 +107,9 @@ std::vector<float> DecoderRef::run(const float* crop_ctx, const float* full_ctx,
     tap(t, p + "sa_in", x.data(), x.size());
     layernorm(x.data(), b.sa.norm.g.data(), b.sa.norm.b.data(), h.data(), N, D, c_.ln_eps);
     linear(h.data(), b.sa_v.w.data(), nullptr, v.data(), N, I, D);
-    linear(v.data(), b.sa.out.w.data(), b.sa.out.bias(), y.data(), N, D, I);
-    tap(t, p + "sa_out", y.data(), y.size());
-    add(x.data(), y.data(), int64_t(y.size()));
+    residual_out(b.sa.out, v.data(), N, p + "sa", x, t);
     // 2. Crop cross-attention.
-    cross(b.ca, crop_ctx, L, N, p + "ca", x, t);
+    cross(b.ca, kv_crop_.data() + size_t(d) * 2 * I, KV, L, N, p + "ca", x, t);
     // 3. Cross-view attention over the T frames of each clip; the frame encoding enters the
     //    norm input only, the residual adds to the un-encoded x.
     for (int n = 0; n < N; ++n)
@@ -104,18 +120,14 @@ std::vector<float> DecoderRef::run(const float* crop_ctx, const float* full_ctx,
     linear(h.data(), b.xview.qkv.w.data(), nullptr, qkv.data(), N, 3 * I, D);
     attention(qkv.data(), 3 * I, qkv.data() + I, 3 * I, qkv.data() + 2 * I, 3 * I, o.data(), I, B,
               c_.heads, T, T, c_.dim_head, scale);
-    linear(o.data(), b.xview.out.w.data(), b.xview.out.bias(), y.data(), N, D, I);
-    tap(t, p + "xview_out", y.data(), y.size());
-    add(x.data(), y.data(), int64_t(y.size()));
+    residual_out(b.xview.out, o.data(), N, p + "xview", x, t);
     // 4. Global cross-attention to the full frame's tokens.
-    cross(b.global, full_ctx, L, N, p + "global", x, t);
+    cross(b.global, kv_full_.data() + size_t(d) * 2 * I, KV, L, N, p + "global", x, t);
     // 5. Feed-forward.
     tap(t, p + "ff_in", x.data(), x.size());
     layernorm(x.data(), b.ff.norm.g.data(), b.ff.norm.b.data(), h.data(), N, D, c_.ln_eps);
     linear(h.data(), b.ff.fc1.w.data(), b.ff.fc1.bias(), m.data(), N, c_.mlp_dim, D, Act::Gelu);
-    linear(m.data(), b.ff.fc2.w.data(), b.ff.fc2.bias(), y.data(), N, D, c_.mlp_dim);
-    tap(t, p + "ff_out", y.data(), y.size());
-    add(x.data(), y.data(), int64_t(y.size()));
+    residual_out(b.ff.fc2, m.data(), N, p + "ff", x, t);
   }
   return x;
 }

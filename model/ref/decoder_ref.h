@@ -32,8 +32,13 @@ class DecoderRef {
   struct CrossAttn {
     Norm norm;
     Linear q;    // (inner, D), no bias
-    Linear kv;   // (2*inner, context), no bias: keys then values
     Linear out;  // (D, inner)
+  };
+  // The to_kv weights (2*inner, context) of one kind of cross-attention, every block's
+  // stacked: block d's keys then values are rows d*2*inner ..; the context is the same for
+  // all blocks, so one product per window gives every block its keys and values.
+  struct StackedKv {
+    std::vector<float> w;  // (depth*2*inner, context)
   };
   struct FeedForward {
     Norm norm;
@@ -47,7 +52,11 @@ class DecoderRef {
     CrossAttn global;
     FeedForward ff;
   };
-  void cross(const CrossAttn& a, const float* ctx, int L, int N, const std::string& name,
+  // kv: this block's keys at kv[0..inner), values at kv[inner..2*inner) of rows ld apart.
+  // x += l(in): fused into one product, or with the sublayer output tapped as `name`_out.
+  void residual_out(const Linear& l, const float* in, int N, const std::string& name,
+                    std::vector<float>& x, const Tap* t) const;
+  void cross(const CrossAttn& a, const float* kv, int ld, int L, int N, const std::string& name,
              std::vector<float>& x, const Tap* t) const;
 
   DecoderConfig c_;
@@ -55,6 +64,8 @@ class DecoderRef {
   std::vector<float> tok_emb_;   // (D): the embedding of the zero token, for the tap
   std::vector<float> pe_;        // (pos_table_len, D) frame encoding from the checkpoint
   std::vector<Block> blocks_;
+  StackedKv ca_kv_, global_kv_;
+  mutable std::vector<float> kv_crop_, kv_full_;  // kept between windows (first touch is slow)
 };
 
 }  // namespace haptic::ref

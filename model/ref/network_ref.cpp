@@ -1,6 +1,7 @@
 #include "model/ref/network_ref.h"
 
 #include <algorithm>
+#include <mutex>
 
 namespace haptic::ref {
 
@@ -40,10 +41,11 @@ RefNetwork::RefNetwork(const Weights& w)
 NetOutputs RefNetwork::run(const WindowInput& in, bool want_features, const Tap* t) const {
   check_window(c_, in);
   const int N = in.B * in.T, C = c_.vit.embed_dim, L = c_.vit.tokens();
+  const std::lock_guard<std::mutex> lock(mu_);  // the stages' workspaces are shared
   const size_t per_set = in.img.size();
-  std::vector<float> images(2 * per_set);
-  std::copy(in.img.begin(), in.img.end(), images.begin());
-  std::copy(in.orig_img.begin(), in.orig_img.end(), images.begin() + per_set);
+  if (images_.size() < 2 * per_set) images_.resize(2 * per_set);
+  std::copy(in.img.begin(), in.img.end(), images_.begin());
+  std::copy(in.orig_img.begin(), in.orig_img.end(), images_.begin() + per_set);
 
   // The ViT taps see 2N images; split them into the crop and full-frame halves.
   Tap split;
@@ -52,7 +54,7 @@ NetOutputs RefNetwork::run(const WindowInput& in, bool want_features, const Tap*
       (*t)(name + "_crop", data, count / 2);
       (*t)(name + "_full", data + count / 2, count / 2);
     };
-  const std::vector<float> tokens = vit_.run(images.data(), 2 * N, t ? &split : nullptr);
+  const std::vector<float>& tokens = vit_.run(images_.data(), 2 * N, t ? &split : nullptr);
   const float* crop = tokens.data();
   const float* full = tokens.data() + size_t(N) * L * C;
 
@@ -60,16 +62,8 @@ NetOutputs RefNetwork::run(const WindowInput& in, bool want_features, const Tap*
   const std::vector<float> tok = dec_.run(crop, full, L, in.B, in.T, t);
   heads_.run(tok, N, out);
   if (want_features) {
-    // (N, L, C) tokens -> (N, C, gh, gw), the layout of the official feature maps.
-    auto to_maps = [&](const float* src, std::vector<float>& dst) {
-      dst.resize(size_t(N) * C * L);
-      for (int n = 0; n < N; ++n)
-        for (int l = 0; l < L; ++l)
-          for (int ch = 0; ch < C; ++ch)
-            dst[(size_t(n) * C + ch) * L + l] = src[(size_t(n) * L + l) * C + ch];
-    };
-    to_maps(crop, out.feat_crop);
-    to_maps(full, out.feat_full);
+    out.feat_crop = tokens_to_feature_maps(crop, N, L, C);
+    out.feat_full = tokens_to_feature_maps(full, N, L, C);
   }
   return out;
 }

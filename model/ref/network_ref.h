@@ -8,6 +8,9 @@
 #include "model/ref/tap.h"
 #include "model/ref/vit_ref.h"
 
+#include <mutex>
+#include <vector>
+
 namespace haptic::ref {
 
 class RefNetwork {
@@ -25,6 +28,10 @@ class RefNetwork {
   VitRef vit_;
   DecoderRef dec_;
   HeadsRef heads_;
+  // Kept between windows: a fresh page costs more than the arithmetic on it. Windows on one
+  // network run one at a time.
+  mutable std::vector<float> images_;
+  mutable std::mutex mu_;
 };
 
 NetOutputs forward_ref(const Weights& w, const WindowInput& in, bool want_features);

@@ -2,10 +2,14 @@
 
 #include "model/io/array.h"
 
+#include "model/ref/gemm.h"
+
 #include <Eigen/Core>
+#include <unsupported/Eigen/SpecialFunctions>
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <vector>
 
@@ -20,22 +24,56 @@ using StrideO = Eigen::OuterStride<>;
 using MapCS = Eigen::Map<const RowMat, 0, StrideO>;
 using MapS = Eigen::Map<RowMat, 0, StrideO>;
 
-inline float gelu1(float x) { return 0.5f * x * (1.f + std::erf(x * 0.70710678118654752f)); }
+using ArrC = Eigen::Map<const Eigen::ArrayXf>;
+using Arr = Eigen::Map<Eigen::ArrayXf>;
 
-// Bias, activation and residual after the GEMM has written X·Wᵀ into Y (Y may alias R only when
-// the GEMM result lives elsewhere; see linear()).
-void epilogue(const float* G, const float* b, float* Y, int M, int N, Act act, const float* R) {
-#pragma omp parallel for schedule(static) if (int64_t(M) * N > 65536)
+// The exact-erf GELU, vectorised: Eigen's erf is a rational fit accurate to a few ulp (the
+// same kind of fit PyTorch's vectorised CPU GELU uses).
+inline void gelu_row(float* y, int n) {
+  Arr v(y, n);
+  v = 0.5f * v * (1.f + (v * 0.70710678118654752f).erf());
+}
+
+// Element-wise passes go parallel only where the work outweighs waking the threads.
+inline bool worth_threads(int64_t elems) { return elems > 65536; }
+
+// Bias, activation and residual in one pass over Y after the GEMM wrote X·Wᵀ there.
+void epilogue(float* Y, const float* b, int M, int N, Act act, const float* R) {
+#pragma omp parallel for schedule(static) if (worth_threads(int64_t(M) * N))
   for (int m = 0; m < M; ++m) {
-    const float* g = G + int64_t(m) * N;
     float* y = Y + int64_t(m) * N;
-    const float* r = R ? R + int64_t(m) * N : nullptr;
-    for (int n = 0; n < N; ++n) {
-      float v = g[n] + (b ? b[n] : 0.f);
-      if (act == Act::Gelu) v = gelu1(v);
-      y[n] = r ? v + r[n] : v;
-    }
+    Arr v(y, N);
+    if (b) v += ArrC(b, N);
+    if (act == Act::Gelu) gelu_row(y, N);
+    if (R) v += ArrC(R + int64_t(m) * N, N);
   }
+}
+
+// Y = R + b (either may be null, not both), so a GEMM with beta = 1 lands the product on
+// the residual and the bias.
+void seed_residual(float* Y, const float* R, const float* b, int M, int N) {
+#pragma omp parallel for schedule(static) if (worth_threads(int64_t(M) * N))
+  for (int m = 0; m < M; ++m) {
+    Arr y(Y + int64_t(m) * N, N);
+    if (!R) y = ArrC(b, N);
+    else if (R != Y) y = ArrC(R + int64_t(m) * N, N);
+    if (R && b) y += ArrC(b, N);
+  }
+}
+
+// Scratch that lives as long as its thread: a fresh page costs ~10 µs on first touch, so the
+// hot loops must not allocate.
+// Eigen's vectorised reductions (sum, maxCoeff) begin with scalar steps up to the first
+// aligned element, so their rounding depends on the buffer's address. Per-thread buffers from
+// malloc sit at different alignments on different threads, and OpenMP hands jobs to threads
+// in any order, which made the CPU path differ from run to run (issue 8); one alignment for
+// every buffer makes it reproducible.
+float* scratch(size_t n) {
+  constexpr size_t kAlign = 64 / sizeof(float);
+  thread_local std::vector<float> s;
+  if (s.size() < n + kAlign) s.resize(n + kAlign);
+  const auto p = reinterpret_cast<uintptr_t>(s.data());
+  return reinterpret_cast<float*>((p + 63) & ~uintptr_t{63});
 }
 
 }  // namespace
@@ -43,28 +81,29 @@ void epilogue(const float* G, const float* b, float* Y, int M, int N, Act act, c
 void linear(const float* X, const float* W, const float* b, float* Y, int M, int N, int K, Act act,
             const float* R) {
   if (M <= 0 || N <= 0) return;
-  Map y(Y, M, N);
-  if (K <= 0) {
-    const RowMat zero = RowMat::Zero(M, N);  // an empty sum; bias, act and residual still apply
-    epilogue(zero.data(), b, Y, M, N, act, R);
+  if (act == Act::None && (R || b)) {
+    // Residual and bias first, then the product accumulates onto them: one pass, no temporary,
+    // and Y may alias R.
+    seed_residual(Y, R, b, M, N);
+    gemm_nt(X, K, W, K, Y, N, M, N, K, 1.f);
     return;
   }
-  if (R && act == Act::None) {
-    // The residual can be the GEMM's accumulator: no temporary, and Y may alias R.
-    if (R != Y) y = MapC(R, M, N);
-    y.noalias() += MapC(X, M, K) * MapC(W, N, K).transpose();
-    if (b) y.rowwise() += Eigen::Map<const Eigen::RowVectorXf>(b, N);
+  if (R == Y && R) {
+    // GELU before the residual needs the product apart from R.
+    float* g = scratch(size_t(M) * N);
+    gemm_nt(X, K, W, K, g, N, M, N, K, 0.f);
+#pragma omp parallel for schedule(static) if (worth_threads(int64_t(M) * N))
+    for (int m = 0; m < M; ++m) {
+      float* gm = g + int64_t(m) * N;
+      Arr v(gm, N);
+      if (b) v += ArrC(b, N);
+      gelu_row(gm, N);
+      Arr(Y + int64_t(m) * N, N) += v;
+    }
     return;
-  } else if (R == Y) {
-    // GELU before the residual needs the GEMM result apart from R.
-    RowMat g(M, N);
-    g.noalias() = MapC(X, M, K) * MapC(W, N, K).transpose();
-    epilogue(g.data(), b, Y, M, N, act, R);
-    return;
-  } else {
-    y.noalias() = MapC(X, M, K) * MapC(W, N, K).transpose();
   }
-  if (b || act != Act::None || R) epilogue(Y, b, Y, M, N, act, R);
+  gemm_nt(X, K, W, K, Y, N, M, N, K, 0.f);
+  if (b || act != Act::None || R) epilogue(Y, b, M, N, act, R);
 }
 
 void linear_f16w(const float* X, const uint16_t* W, const float* b, float* Y, int M, int N, int K,
@@ -77,22 +116,19 @@ void linear_f16w(const float* X, const uint16_t* W, const float* b, float* Y, in
 
 void layernorm(const float* X, const float* gamma, const float* beta, float* Y, int rows, int cols,
                float eps) {
-#pragma omp parallel for schedule(static) if (int64_t(rows) * cols > 65536)
+  if (cols <= 0) return;
+#pragma omp parallel for schedule(static) if (worth_threads(int64_t(rows) * cols))
   for (int r = 0; r < rows; ++r) {
-    const float* x = X + int64_t(r) * cols;
-    float* y = Y + int64_t(r) * cols;
-    double mean = 0;
-    for (int c = 0; c < cols; ++c) mean += x[c];
-    mean /= cols;
-    double var = 0;
-    for (int c = 0; c < cols; ++c) {
-      double d = x[c] - mean;
-      var += d * d;
-    }
-    var /= cols;
+    ArrC x(X + int64_t(r) * cols, cols);
+    Arr y(Y + int64_t(r) * cols, cols);
+    // Mean and centring in double (rows with a large common offset stay exact), two passes,
+    // both vectorised.
+    const double mean = x.cast<double>().sum() / cols;
+    const double var = (x.cast<double>() - mean).square().sum() / cols;
     const double inv = 1.0 / std::sqrt(var + double(eps));
-    for (int c = 0; c < cols; ++c)
-      y[c] = float((x[c] - mean) * inv) * (gamma ? gamma[c] : 1.f) + (beta ? beta[c] : 0.f);
+    y = ((x.cast<double>() - mean) * inv).cast<float>();
+    if (gamma) y *= ArrC(gamma, cols);
+    if (beta) y += ArrC(beta, cols);
   }
 }
 
@@ -112,20 +148,12 @@ void attention(const float* Q, int ldq, const float* K, int ldk, const float* V,
     MapCS q(Q + int64_t(s) * Lq * ldq + int64_t(h) * dh, Lq, dh, StrideO(ldq));
     MapCS k(K + int64_t(s) * Lk * ldk + int64_t(h) * dh, Lk, dh, StrideO(ldk));
     MapCS v(V + int64_t(s) * Lk * ldv + int64_t(h) * dh, Lk, dh, StrideO(ldv));
-    RowMat p(Lq, Lk);
-    p.noalias() = q * k.transpose();
+    Map p(scratch(size_t(Lq) * Lk), Lq, Lk);
+    p.noalias() = (q * scale) * k.transpose();
     for (int i = 0; i < Lq; ++i) {
-      float* row = p.data() + int64_t(i) * Lk;
-      float mx = -std::numeric_limits<float>::infinity();
-      for (int j = 0; j < Lk; ++j) mx = std::max(mx, row[j] * scale);
-      double sum = 0;
-      for (int j = 0; j < Lk; ++j) {
-        const float e = std::exp(row[j] * scale - mx);
-        row[j] = e;
-        sum += e;
-      }
-      const float inv = float(1.0 / sum);
-      for (int j = 0; j < Lk; ++j) row[j] *= inv;
+      Arr row(p.data() + int64_t(i) * Lk, Lk);
+      row = (row - row.maxCoeff()).exp();
+      row *= 1.f / row.sum();
     }
     o.noalias() = p * v;
   }
@@ -145,8 +173,9 @@ void add_row(float* X, const float* v, int rows, int cols) {
 }
 
 void gelu(float* x, int64_t n) {
-#pragma omp parallel for schedule(static) if (n > 65536)
-  for (int64_t i = 0; i < n; ++i) x[i] = gelu1(x[i]);
+  const int64_t chunk = 4096;
+#pragma omp parallel for schedule(static) if (worth_threads(n))
+  for (int64_t i = 0; i < n; i += chunk) gelu_row(x + i, int(std::min(chunk, n - i)));
 }
 
 void patch_embed(const float* img, int N, int H, int Wfull, int col0, int Wc, int pad, int p,

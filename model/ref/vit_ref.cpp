@@ -29,34 +29,42 @@ VitRef::VitRef(const Weights& w) : c_(w.config.vit), image_w_(w.config.image_siz
   last_norm_ = take_norm(w, "backbone.last_norm", C);
 }
 
-std::vector<float> VitRef::run(const float* images, int n, const Tap* t) const {
+const std::vector<float>& VitRef::run(const float* images, int n, const Tap* t) const {
   const int C = c_.embed_dim, L = c_.tokens(), H = c_.num_heads, dh = c_.head_dim();
   const int M = n * L;
-  std::vector<float> x(size_t(M) * C);
+  auto sized = [](std::vector<float>& v, size_t count) -> std::vector<float>& {
+    if (v.size() < count) v.resize(count);
+    return v;
+  };
+  float* x = sized(ws_.x, size_t(M) * C).data();
+  float* h = sized(ws_.h, size_t(M) * C).data();
+  float* qkv = sized(ws_.qkv, size_t(M) * 3 * C).data();
+  float* att = sized(ws_.att, size_t(M) * C).data();
+  float* mlp = sized(ws_.mlp, size_t(M) * c_.mlp_dim).data();
   patch_embed(images, n, c_.img_h, image_w_, c_.crop_col0, c_.img_w, c_.pad, c_.patch,
-              patch_w_.data(), patch_b_.data(), C, x.data());
-  tap(t, "patch_embed", x.data(), x.size());
-  for (int i = 0; i < n; ++i) add(x.data() + size_t(i) * L * C, pos_.data(), int64_t(L) * C);
+              patch_w_.data(), patch_b_.data(), C, x);
+  tap(t, "patch_embed", x, size_t(M) * C);
+  for (int i = 0; i < n; ++i) add(x + size_t(i) * L * C, pos_.data(), int64_t(L) * C);
 
-  std::vector<float> h(size_t(M) * C), qkv(size_t(M) * 3 * C), att(size_t(M) * C),
-      mlp(size_t(M) * c_.mlp_dim);
   const float scale = float(1.0 / std::sqrt(double(dh)));
   for (size_t d = 0; d < blocks_.size(); ++d) {
     const Block& b = blocks_[d];
-    layernorm(x.data(), b.norm1.g.data(), b.norm1.b.data(), h.data(), M, C, c_.ln_eps);
-    linear(h.data(), b.qkv.w.data(), b.qkv.bias(), qkv.data(), M, 3 * C, C);
+    layernorm(x, b.norm1.g.data(), b.norm1.b.data(), h, M, C, c_.ln_eps);
+    linear(h, b.qkv.w.data(), b.qkv.bias(), qkv, M, 3 * C, C);
     // [q | k | v] side by side in each row; head h uses channels h*dh .. of each third.
-    attention(qkv.data(), 3 * C, qkv.data() + C, 3 * C, qkv.data() + 2 * C, 3 * C, att.data(), C,
+    attention(qkv, 3 * C, qkv + C, 3 * C, qkv + 2 * C, 3 * C, att, C,
               n, H, L, L, dh, scale);
-    linear(att.data(), b.proj.w.data(), b.proj.bias(), x.data(), M, C, C, Act::None, x.data());
-    layernorm(x.data(), b.norm2.g.data(), b.norm2.b.data(), h.data(), M, C, c_.ln_eps);
-    linear(h.data(), b.fc1.w.data(), b.fc1.bias(), mlp.data(), M, c_.mlp_dim, C, Act::Gelu);
-    linear(mlp.data(), b.fc2.w.data(), b.fc2.bias(), x.data(), M, C, c_.mlp_dim, Act::None,
-           x.data());
-    if (d == 0) tap(t, "block0", x.data(), x.size());
+    linear(att, b.proj.w.data(), b.proj.bias(), x, M, C, C, Act::None, x);
+    layernorm(x, b.norm2.g.data(), b.norm2.b.data(), h, M, C, c_.ln_eps);
+    linear(h, b.fc1.w.data(), b.fc1.bias(), mlp, M, c_.mlp_dim, C, Act::Gelu);
+    linear(mlp, b.fc2.w.data(), b.fc2.bias(), x, M, C, c_.mlp_dim, Act::None,
+           x);
+    if (d == 0) tap(t, "block0", x, size_t(M) * C);
   }
-  layernorm(x.data(), last_norm_.g.data(), last_norm_.b.data(), h.data(), M, C, c_.ln_eps);
-  return h;
+  layernorm(x, last_norm_.g.data(), last_norm_.b.data(), h, M, C, c_.ln_eps);
+  // The workspace may be larger than this call needs (an earlier, bigger window).
+  ws_.h.resize(size_t(M) * C);
+  return ws_.h;
 }
 
 }  // namespace haptic::ref

@@ -16,9 +16,10 @@ class VitRef {
   const VitConfig& config() const { return c_; }
 
   // `images` (n, 3, image_size, image_size) normalised, full width: the slice happens here.
-  // Returns the final-norm tokens (n, tokens, C), row-major token index r*gw + c.
+  // Returns the final-norm tokens (n, tokens, C), row-major token index r*gw + c, held in the
+  // backbone's workspace: valid until the next call, and calls must not overlap.
   // Taps `patch_embed` and `block0` over all n images.
-  std::vector<float> run(const float* images, int n, const Tap* t = nullptr) const;
+  const std::vector<float>& run(const float* images, int n, const Tap* t = nullptr) const;
 
  private:
   struct Block {
@@ -31,6 +32,12 @@ class VitRef {
   std::vector<float> pos_;    // (tokens, C): pos_embed[1 + i] + pos_embed[0]
   std::vector<Block> blocks_;
   Norm last_norm_;
+  // Activations, kept between windows: a fresh page costs ~10 µs on first touch, more than
+  // the arithmetic on it.
+  struct Work {
+    std::vector<float> x, h, qkv, att, mlp;
+  };
+  mutable Work ws_;
 };
 
 }  // namespace haptic::ref

@@ -1,0 +1,106 @@
+#include "bench/lib/bench.h"
+
+#include "model/ref/gemm.h"
+
+#include <omp.h>
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
+#include <algorithm>
+#include <chrono>
+#include <vector>
+
+namespace haptic::bench {
+
+Sink::Sink(const std::string& path) {
+  if (path.empty()) return;
+  f_.open(path);
+  if (!f_) throw std::runtime_error("--json " + path + ": cannot open for writing");
+}
+
+void Sink::line(const nlohmann::json& j) {
+  if (f_.is_open()) f_ << j.dump() << "\n" << std::flush;
+}
+
+double median_seconds(const std::function<void()>& f, int repeats) {
+  f();  // warm-up: pipeline creation, first touch of memory
+  std::vector<double> t;
+  for (int i = 0; i < std::max(repeats, 1); ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    f();
+    t.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+  std::sort(t.begin(), t.end());
+  return t[t.size() / 2];
+}
+
+double cpu_fma_peak_gflops() {
+  // Independent FMA chains per thread, enough to cover the FMA latency on two pipes.
+  constexpr int kChains = 12;
+  const long iters = 160'000'000;  // ~0.1 s per thread at full speed
+  double best = 0;
+  for (int rep = 0; rep < 5; ++rep) {  // best of five: the machine may be shared
+    const auto t0 = std::chrono::steady_clock::now();
+    int threads = 1;
+    float sink = 0;
+#pragma omp parallel reduction(+ : sink)
+    {
+#pragma omp single
+      threads = omp_get_num_threads();
+#if defined(__AVX512F__)
+      using V = __m512;
+      constexpr int lanes = 16;
+      V acc[kChains];
+      for (int i = 0; i < kChains; ++i) acc[i] = _mm512_set1_ps(float(i) * 1e-3f);
+      const V a = _mm512_set1_ps(0.999999f), b = _mm512_set1_ps(1e-7f);
+      for (long k = 0; k < iters / 16; ++k)
+        for (int i = 0; i < kChains; ++i) acc[i] = _mm512_fmadd_ps(acc[i], a, b);
+      float buf[lanes];
+      for (int i = 1; i < kChains; ++i) acc[0] = _mm512_add_ps(acc[0], acc[i]);
+      _mm512_storeu_ps(buf, acc[0]);
+#elif defined(__FMA__)
+      using V = __m256;
+      constexpr int lanes = 8;
+      V acc[kChains];
+      for (int i = 0; i < kChains; ++i) acc[i] = _mm256_set1_ps(float(i) * 1e-3f);
+      const V a = _mm256_set1_ps(0.999999f), b = _mm256_set1_ps(1e-7f);
+      for (long k = 0; k < iters / 16; ++k)
+        for (int i = 0; i < kChains; ++i) acc[i] = _mm256_fmadd_ps(acc[i], a, b);
+      float buf[lanes];
+      for (int i = 1; i < kChains; ++i) acc[0] = _mm256_add_ps(acc[0], acc[i]);
+      _mm256_storeu_ps(buf, acc[0]);
+#else
+      constexpr int lanes = 1;
+      float acc[kChains];
+      for (int i = 0; i < kChains; ++i) acc[i] = float(i) * 1e-3f;
+      for (long k = 0; k < iters / 16; ++k)
+        for (int i = 0; i < kChains; ++i) acc[i] = acc[i] * 0.999999f + 1e-7f;
+      float buf[1] = {acc[0]};
+#endif
+      sink += buf[0];
+    }
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+#if defined(__AVX512F__)
+    const int lanes = 16;
+#elif defined(__FMA__)
+    const int lanes = 8;
+#else
+    const int lanes = 1;
+#endif
+    if (sink == 12345.f) std::printf(" ");  // keeps the loop observable
+    best = std::max(best, double(threads) * (iters / 16) * kChains * lanes * 2 / s * 1e-9);
+  }
+  return best;
+}
+
+std::string cpu_device_name() { return "cpu (" + ref::gemm_description() + ")"; }
+
+int run(const Options& o) {
+  Sink out(o.json);
+  if (o.kernels) run_kernels(o, out);
+  if (o.e2e) run_e2e(o, out);
+  return 0;
+}
+
+}  // namespace haptic::bench

@@ -1,0 +1,254 @@
+// Kernels at the released model's shapes on the Vulkan device and on the CPU path, in the
+// same run, with the device's FMA peak so each rate reads as a fraction of what it can do.
+#include "bench/lib/bench.h"
+#include "kernels/embedded.h"
+#include "model/io/array.h"
+#include "model/mano/mano_model.h"
+#include "model/mano/synthetic_hand.h"
+#include "model/mano_vk.h"
+#include "model/ops/device.h"
+#include "model/ref/gemm.h"
+#include "model/ref/mano_ref.h"
+#include "model/ref/ops_ref.h"
+
+#include <cmath>
+#include <random>
+#include <string>
+#include <vector>
+
+namespace haptic::bench {
+
+namespace {
+
+std::vector<float> rnd(size_t n, uint32_t seed, float lo = -1.f, float hi = 1.f) {
+  std::mt19937 g(seed);
+  std::uniform_real_distribution<float> d(lo, hi);
+  std::vector<float> v(n);
+  for (auto& x : v) x = d(g);
+  return v;
+}
+
+double fma_peak_vk(ops::Device& d) {
+  struct Push { uint32_t iters; float seed; } push{4096, 0.5f};
+  const uint32_t local = 64, groups = 1024;
+  auto out = d.arena().alloc(size_t(local) * groups * 4);
+  const auto& p = d.pipes().get("fma_peak", kernels::get("fma_peak").code(), 1, sizeof(Push),
+                                std::vector<uint32_t>{local});
+  const double s = median_seconds([&] {
+    d.rec().begin();
+    d.rec().dispatch(p, {hvk::out(out)}, &push, sizeof(push), groups);
+    d.rec().submit();
+  }, 3);
+  // fma_peak.comp: 8 vec4 FMA chains per iteration.
+  return double(local) * groups * push.iters * 8 * 4 * 2 / s * 1e-9;
+}
+
+struct Row {
+  std::string op, shape;
+  double flops = 0, bytes = 0;  // rate in GFLOP/s where flops, else GB/s
+  double vk_s = 0, cpu_s = 0, eigen_s = 0;
+};
+
+struct Ctx {
+  const Options& o;
+  ops::Device& d;
+  std::vector<Row> rows;
+  bool want(const std::string& op) const {
+    return o.filter.empty() || op.find(o.filter) != std::string::npos;
+  }
+};
+
+void matmuls(Ctx& c) {
+  struct Mm { int M, N, K; bool gelu, res, f16; std::string what; };
+  const int Mv = c.o.images * 192;  // ViT tokens of the window's images (released grid 16x12)
+  std::vector<Mm> mms = {
+      {Mv, 3840, 1280, false, false, false, "vit qkv"},
+      {Mv, 1280, 1280, false, true, false, "vit proj+res"},
+      {Mv, 5120, 1280, true, false, false, "vit fc1+gelu"},
+      {Mv, 1280, 5120, false, true, false, "vit fc2+res"},
+      {Mv, 5120, 1280, true, false, true, "vit fc1+gelu f16w"},
+      {c.o.images / 2 * 192, 6144, 1280, false, false, false, "dec to_kv x6 blocks"},
+      {8, 1024, 1024, true, false, false, "dec ff1+gelu"},
+  };
+  if (c.o.quick) mms.resize(2);
+  for (const Mm& m : mms) {
+    const std::string op = "matmul " + m.what;
+    if (!c.want(op)) continue;
+    c.d.arena().reset();
+    auto X = rnd(size_t(m.M) * m.K, 1), W = rnd(size_t(m.N) * m.K, 2, -0.03f, 0.03f),
+         b = rnd(m.N, 3);
+    std::vector<float> Y(size_t(m.M) * m.N), R = rnd(Y.size(), 4);
+    ops::Linear l;
+    l.x = c.d.upload(X);
+    if (m.f16) {
+      std::vector<uint16_t> h(W.size() + (W.size() & 1));
+      for (size_t i = 0; i < W.size(); ++i) h[i] = float_to_half(W[i]);
+      l.w = c.d.upload_bytes(h.data(), h.size() * 2);
+      l.w_f16 = true;
+    } else {
+      l.w = c.d.upload(W);
+    }
+    l.b = c.d.upload(b);
+    if (m.res) l.r = c.d.upload(R);
+    l.y = c.d.zeros(Y.size());
+    l.M = m.M; l.N = m.N; l.K = m.K;
+    l.act = m.gelu ? ref::Act::Gelu : ref::Act::None;
+    Row r;
+    r.op = op;
+    r.shape = std::to_string(m.M) + "x" + std::to_string(m.N) + "x" + std::to_string(m.K);
+    r.flops = 2.0 * m.M * m.N * m.K;
+    r.vk_s = median_seconds([&] { c.d.rec().begin(); ops::linear(c.d.gpu(), l); c.d.rec().submit(); },
+                            c.o.repeats);
+    auto cpu = [&] {
+      ref::linear(X.data(), W.data(), b.data(), Y.data(), m.M, m.N, m.K, l.act,
+                  m.res ? R.data() : nullptr);
+    };
+    const ref::GemmLib chosen = ref::gemm_lib();
+    r.cpu_s = median_seconds(cpu, c.o.repeats);
+    // Eigen's own GEMM on the same product, the alternative the CPU path weighs OpenBLAS against.
+    ref::set_gemm_lib(chosen == ref::GemmLib::Eigen ? ref::GemmLib::OpenBlas : ref::GemmLib::Eigen);
+    r.eigen_s = median_seconds(cpu, c.o.repeats);
+    ref::set_gemm_lib(chosen);
+    if (chosen == ref::GemmLib::Eigen) std::swap(r.cpu_s, r.eigen_s);  // eigen_s: Eigen's
+    c.rows.push_back(r);
+  }
+}
+
+void attentions(Ctx& c) {
+  struct At { int batch, heads, Lq, Lk, dh; const char* what; };
+  std::vector<At> ats = {{c.o.images, 16, 192, 192, 80, "vit window"},
+                         {8, 8, 1, 192, 64, "dec cross"},
+                         {1, 8, 8, 8, 64, "dec cross-view"}};
+  if (c.o.quick) ats.resize(1);
+  for (const At& a : ats) {
+    const std::string op = std::string("attention ") + a.what;
+    if (!c.want(op)) continue;
+    c.d.arena().reset();
+    const int inner = a.heads * a.dh;
+    auto q = rnd(size_t(a.batch) * a.Lq * inner, 5), kv = rnd(size_t(a.batch) * a.Lk * inner * 2, 6);
+    std::vector<float> out(size_t(a.batch) * a.Lq * inner);
+    ops::Attention at;
+    at.q = c.d.upload(q);
+    at.k = c.d.upload(kv); at.ldk = 2 * inner;
+    at.v = at.k; at.v_off = inner; at.ldv = 2 * inner;
+    at.o = c.d.zeros(out.size());
+    at.batch = a.batch; at.heads = a.heads; at.Lq = a.Lq; at.Lk = a.Lk; at.dh = a.dh;
+    at.scale = 1.f / std::sqrt(float(a.dh));
+    Row r;
+    r.op = op;
+    r.shape = std::to_string(a.batch) + "x" + std::to_string(a.heads) + "h " + std::to_string(a.Lq) +
+              "q " + std::to_string(a.Lk) + "k d" + std::to_string(a.dh);
+    r.flops = 4.0 * a.batch * a.heads * a.Lq * a.Lk * a.dh;
+    r.vk_s = median_seconds([&] { c.d.rec().begin(); ops::attention(c.d.gpu(), at); c.d.rec().submit(); },
+                            c.o.repeats);
+    r.cpu_s = median_seconds([&] {
+      ref::attention(q.data(), inner, kv.data(), 2 * inner, kv.data() + inner, 2 * inner,
+                     out.data(), inner, a.batch, a.heads, a.Lq, a.Lk, a.dh, at.scale);
+    }, c.o.repeats);
+    c.rows.push_back(r);
+  }
+}
+
+void layernorms(Ctx& c) {
+  if (!c.want("layernorm vit")) return;
+  c.d.arena().reset();
+  const int n = c.o.images * 192, cols = 1280;
+  auto x = rnd(size_t(n) * cols, 7), g = rnd(cols, 8), b = rnd(cols, 9);
+  std::vector<float> y(x.size());
+  auto sx = c.d.upload(x), sg = c.d.upload(g), sb = c.d.upload(b), sy = c.d.zeros(y.size());
+  Row r;
+  r.op = "layernorm vit";
+  r.shape = std::to_string(n) + "x" + std::to_string(cols);
+  r.bytes = 2.0 * x.size() * 4;
+  r.vk_s = median_seconds([&] {
+    c.d.rec().begin();
+    ops::layernorm(c.d.gpu(), sx, sg, sb, sy, n, cols, 1e-6f);
+    c.d.rec().submit();
+  }, c.o.repeats);
+  r.cpu_s = median_seconds([&] { ref::layernorm(x.data(), g.data(), b.data(), y.data(), n, cols, 1e-6f); },
+                           c.o.repeats);
+  c.rows.push_back(r);
+}
+
+void lbs(Ctx& c) {
+  if (!c.want("lbs")) return;
+  const ManoModel m = mano_from_arrays(make_synthetic_hand(1), "mano.", "synthetic hand");
+  const int N = c.o.quick ? 16 : 512;  // one window's hands; a long clip's
+  c.d.arena().reset();
+  hvk::Arena weights(c.d.ctx(), 16ull << 20), acts(c.d.ctx(), 64ull << 20);
+  ManoVk vk(m, c.d, weights);
+  ref::ManoRef cpu(m);
+  // Small random rotations (orthonormalised through 6D) and shapes.
+  std::vector<float> six = rnd(size_t(N) * m.J * 6, 10, -0.3f, 0.3f);
+  for (size_t i = 0; i < six.size(); i += 6) { six[i] += 1.f; six[i + 4] += 1.f; }
+  std::vector<float> R(size_t(N) * m.J * 9), betas = rnd(size_t(N) * m.nb, 11);
+  ref::rot6d_to_matrix(six.data(), R.data(), int64_t(N) * m.J);
+  const hvk::Slice sR = c.d.upload(R), sb = c.d.upload(betas);
+  Row r;
+  r.op = "lbs mano";
+  r.shape = std::to_string(N) + " hands x " + std::to_string(m.V) + " verts";
+  // Per vertex: shape blend (3·nb), pose correctives (3·9(J-1)), 4x3 skinning blend over J.
+  r.flops = 2.0 * N * m.V * (3.0 * m.nb + 3.0 * 9 * (m.J - 1) + 12.0 * m.J + 12);
+  r.vk_s = median_seconds([&] {
+    acts.reset();
+    c.d.rec().begin();
+    vk.record(c.d.gpu(), acts, sR, 0, sb, 0, uint32_t(m.nb), N);
+    c.d.rec().submit();
+  }, c.o.repeats);
+  r.cpu_s = median_seconds([&] { cpu.forward(R.data(), betas.data(), N); }, c.o.repeats);
+  c.rows.push_back(r);
+}
+
+}  // namespace
+
+void run_kernels(const Options& o, Sink& out) {
+  ops::Device d(o.device);
+  const std::string dev = d.ctx().info().name, cpu_dev = cpu_device_name();
+  const double peak = fma_peak_vk(d), cpu_peak = cpu_fma_peak_gflops();
+  std::printf("vulkan device: %s (%s), FMA peak shader %.1f GFLOP/s\n", dev.c_str(),
+              d.ctx().info().type.c_str(), peak);
+  std::printf("cpu path: %s, FMA peak %.1f GFLOP/s\n", cpu_dev.c_str(), cpu_peak);
+  out.line({{"kind", "peak"}, {"device", dev}, {"backend", "vulkan"}, {"gflops", peak}});
+  out.line({{"kind", "peak"}, {"device", cpu_dev}, {"backend", "cpu"}, {"gflops", cpu_peak}});
+
+  Ctx c{o, d, {}};
+  matmuls(c);
+  attentions(c);
+  layernorms(c);
+  lbs(c);
+
+  std::printf("\n%-24s %-22s %11s %8s %6s %11s %8s %6s %8s %8s\n", "op", "shape", "vulkan us",
+              "rate", "%peak", "cpu us", "rate", "%peak", "vk/cpu", "blas/eig");
+  for (const Row& r : c.rows) {
+    const double work = r.flops ? r.flops : r.bytes;
+    const double vk = work / r.vk_s * 1e-9, cpu = work / r.cpu_s * 1e-9;
+    const char* unit = r.flops ? "gflops" : "gbps";
+    std::string ratio = r.eigen_s ? std::to_string(r.eigen_s / r.cpu_s).substr(0, 5) : "";
+    std::printf("%-24s %-22s %11.1f %8.2f %6.1f %11.1f %8.2f %6.1f %8.3f %8s%s\n", r.op.c_str(),
+                r.shape.c_str(), r.vk_s * 1e6, vk, r.flops ? 100 * vk / peak : 0.0, r.cpu_s * 1e6,
+                cpu, r.flops ? 100 * cpu / cpu_peak : 0.0, r.cpu_s / r.vk_s, ratio.c_str(),
+                r.flops ? "" : "  (GB/s)");
+    nlohmann::json j = {{"kind", "kernel"}, {"op", r.op}, {"shape", r.shape}, {"device", dev},
+                        {"backend", "vulkan"}, {"us", r.vk_s * 1e6}, {unit, vk},
+                        {"device_peak_gflops", peak}, {"vk_over_cpu_speed", r.cpu_s / r.vk_s}};
+    if (!r.flops) j["gflops"] = nullptr;
+    out.line(j);
+    j["device"] = cpu_dev;
+    j["backend"] = "cpu";
+    j["us"] = r.cpu_s * 1e6;
+    j[unit] = cpu;
+    j["device_peak_gflops"] = cpu_peak;
+    j.erase("vk_over_cpu_speed");
+    if (r.eigen_s) j["gemm"] = ref::gemm_lib() == ref::GemmLib::OpenBlas ? "openblas" : "eigen";
+    out.line(j);
+    if (r.eigen_s) {
+      j["device"] = "cpu (Eigen GEMM)";
+      j["gemm"] = "eigen";
+      j["us"] = r.eigen_s * 1e6;
+      j[unit] = work / r.eigen_s * 1e-9;
+      out.line(j);
+    }
+  }
+}
+
+}  // namespace haptic::bench
