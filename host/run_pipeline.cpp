@@ -8,14 +8,14 @@
 #include "host/preprocess.h"
 #include "host/progress.h"
 #include "host/video_source.h"
-#include "host/windows.h"
 
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
-#include <map>
+#include <stdexcept>
 
 namespace haptic {
 
@@ -24,166 +24,179 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
-struct PreparedTrack {
-  Track track;
-  FilledTrack filled;
-  CentreScale cs;
-  std::vector<float> sides;
-};
-
-// What one window slot of one track gave.
-struct SlotOut {
-  float s = 0, ux = 0, uy = 0, depth = 0;
-  std::vector<float> R, betas, vertices, joints;
-};
-
-// The crop of every track and the full frame of each side, for one frame.
-struct FrameTensors {
-  std::vector<std::vector<float>> crop;  // per track
-  std::vector<float> full[2];            // [right, left]
-};
-
-constexpr size_t kImage = size_t(3) * kCropSize * kCropSize;
+static_assert(kImageFloats == size_t(3) * kCropSize * kCropSize, "clip tensors hold pipeline crops");
 
 }  // namespace
 
-RunResult infer_video(const RunOptions& opts, Network& net, const ManoModel& mano) {
-  RunResult r;
-  VideoSource video(opts.video);
-  const int W = video.width(), H = video.height();
-  const int64_t n = video.frames();
+VideoPlan plan_video(const RunOptions& opts, const ModelConfig& c, const VideoSource& video) {
+  VideoPlan p;
+  p.width = video.width();
+  p.height = video.height();
+  p.frames = video.frames();
+  p.fps = video.fps();
+  const int64_t n = p.frames;
   BoxesFile bf = read_boxes_file(opts.boxes);
-  check_boxes_against_video(bf, n, W, H, opts.boxes);
-  const Intrinsics intr = resolve_intrinsics(opts.intrinsics, bf.intrinsics, W, H);
-  const ModelConfig& c = net.config();
-  const int T = opts.window ? opts.window : c.dec.num_frames;
-  if (T < 1 || T > c.dec.pos_table_len)
-    throw InputError("--window " + std::to_string(T) + ": the model's frame table has " +
+  check_boxes_against_video(bf, n, p.width, p.height, opts.boxes);
+  p.intr = resolve_intrinsics(opts.intrinsics, bf.intrinsics, p.width, p.height);
+  p.T = opts.window ? opts.window : c.dec.num_frames;
+  if (p.T < 1 || p.T > c.dec.pos_table_len)
+    throw InputError("--window " + std::to_string(p.T) + ": the model's frame table has " +
                      std::to_string(c.dec.pos_table_len) + " rows (1.." +
                      std::to_string(c.dec.pos_table_len) + ")");
   if (c.image_size != kCropSize)
     throw InputError("the weights expect " + std::to_string(c.image_size) +
                      " px images; the pipeline makes " + std::to_string(kCropSize));
 
-  std::vector<PreparedTrack> tracks;
   for (Track& t : bf.tracks) {
     std::string why;
     auto filled = fill_gaps(t.boxes, &why);
     if (!filled) {
-      r.skipped.push_back("track '" + t.id + "' skipped: " + why);
-      if (!opts.quiet) std::fprintf(stderr, "haptic: warning: %s\n", r.skipped.back().c_str());
+      p.skipped.push_back("track '" + t.id + "' skipped: " + why);
+      if (!opts.quiet) std::fprintf(stderr, "haptic: warning: %s\n", p.skipped.back().c_str());
       continue;
     }
-    PreparedTrack p;
-    p.track = std::move(t);
-    p.filled = std::move(*filled);
-    p.cs = smooth(centre_scale(p.filled.boxes), opts.smoothing);
-    p.sides = crop_sides(p.cs, opts.box_scale);
-    tracks.push_back(std::move(p));
+    PreparedTrack pt;
+    pt.track = std::move(t);
+    pt.filled = std::move(*filled);
+    pt.cs = smooth(centre_scale(pt.filled.boxes), opts.smoothing);
+    pt.sides = crop_sides(pt.cs, opts.box_scale);
+    p.tracks.push_back(std::move(pt));
   }
-  if (tracks.empty())
+  if (p.tracks.empty())
     throw InputError(opts.boxes + ": no track has boxes in at least half of the " +
                      std::to_string(n) + " frames");
+  p.windows = make_windows(n, p.T);
+  p.refs = write_back(p.windows, n);
+  return p;
+}
 
-  const int B = int(tracks.size());
-  const auto windows = make_windows(n, T);
-  const auto refs = write_back(windows, n);
-  std::vector<std::vector<std::vector<SlotOut>>> outs(static_cast<size_t>(B));  // [track][window][slot]
-  for (auto& o : outs) o.resize(windows.size());
+WindowProducer::WindowProducer(const VideoPlan& plan, VideoSource& video, const std::string& video_path)
+    : plan_(plan), video_(video), path_(video_path) {
+  for (const auto& t : plan_.tracks) need_side_[t.track.left ? 1 : 0] = true;
+}
 
-  // Frames are decoded once, in order; each window's tensors are built as its frames arrive
-  // and dropped once no later window needs them.
-  std::map<int64_t, FrameTensors> cache;
-  bool need_side[2] = {false, false};
-  for (const auto& p : tracks) need_side[p.track.left ? 1 : 0] = true;
-  Progress progress("haptic run", n, opts.quiet);
+WindowProducer::~WindowProducer() = default;
+
+size_t WindowProducer::windows() const { return plan_.windows.size(); }
+
+void WindowProducer::decode_through(int64_t last, StageTimes& times) {
+  const size_t B = plan_.tracks.size();
   cv::Mat rgb;
-  const int J = c.dec.npose / 6;
-  for (size_t w = 0; w < windows.size(); ++w) {
-    const auto& frames = windows[w].frames;
-    const int64_t last = *std::max_element(frames.begin(), frames.end());
-    while (video.position() <= last) {
-      auto t0 = Clock::now();
-      const int64_t f = video.position();
-      if (!video.next(rgb)) throw InputError(opts.video + ": ended before frame " + std::to_string(f));
-      r.times.decode += since(t0);
-      t0 = Clock::now();
-      FrameTensors ft;
-      ft.crop.resize(size_t(B));
-      for (int b = 0; b < B; ++b) {
-        const auto& p = tracks[size_t(b)];
-        ft.crop[size_t(b)].resize(kImage);
-        crop_tensor(rgb, p.cs.centre[2 * f], p.cs.centre[2 * f + 1], p.sides[size_t(f)],
-                    p.track.left, ft.crop[size_t(b)].data());
-      }
-      for (int side = 0; side < 2; ++side)
-        if (need_side[side]) {
-          ft.full[side].resize(kImage);
-          full_frame_tensor(rgb, side == 1, ft.full[side].data());
-        }
-      cache.emplace(f, std::move(ft));
-      r.times.preprocess += since(t0);
-    }
-
+  while (video_.position() <= last) {
     auto t0 = Clock::now();
-    WindowInput in;
-    in.B = B;
-    in.T = T;
-    in.img.resize(size_t(B) * T * kImage);
-    in.orig_img.resize(in.img.size());
-    for (int b = 0; b < B; ++b)
-      for (int t = 0; t < T; ++t) {
-        const FrameTensors& ft = cache.at(frames[size_t(t)]);
-        const size_t row = size_t(b) * T + t;
-        std::copy(ft.crop[size_t(b)].begin(), ft.crop[size_t(b)].end(), in.img.begin() + row * kImage);
-        const auto& full = ft.full[tracks[size_t(b)].track.left ? 1 : 0];
-        std::copy(full.begin(), full.end(), in.orig_img.begin() + row * kImage);
-      }
-    r.times.preprocess += since(t0);
+    const int64_t f = video_.position();
+    if (!video_.next(rgb)) throw InputError(path_ + ": ended before frame " + std::to_string(f));
+    times.decode += since(t0);
     t0 = Clock::now();
-    const NetOutputs o = net.run(in, false);
-    r.times.network += since(t0);
-    if (o.pred_vertices.empty()) throw std::logic_error("run_video: the network has no hand model");
-    const size_t V = size_t(mano.V), K = size_t(mano.num_out_joints()), nb = size_t(c.dec.nbetas);
-    for (int b = 0; b < B; ++b) {
-      auto& slots = outs[size_t(b)][w];
-      slots.resize(size_t(T));
-      for (int t = 0; t < T; ++t) {
-        const size_t i = size_t(b) * T + t;
-        SlotOut& s = slots[size_t(t)];
-        s.s = o.pred_cam[i * 3];
-        s.ux = o.pred_cam[i * 3 + 1];
-        s.uy = o.pred_cam[i * 3 + 2];
-        s.depth = o.pred_depth[i * size_t(c.dec.aux_dim)];
-        s.R.resize(size_t(J) * 9);
-        std::copy_n(o.global_orient.begin() + i * 9, 9, s.R.begin());
-        std::copy_n(o.hand_pose.begin() + i * size_t(J - 1) * 9, size_t(J - 1) * 9, s.R.begin() + 9);
-        s.betas.assign(o.betas.begin() + i * nb, o.betas.begin() + (i + 1) * nb);
-        s.vertices.assign(o.pred_vertices.begin() + i * V * 3, o.pred_vertices.begin() + (i + 1) * V * 3);
-        s.joints.assign(o.pred_keypoints_3d.begin() + i * K * 3, o.pred_keypoints_3d.begin() + (i + 1) * K * 3);
-      }
+    FrameTensors ft;
+    ft.crop.resize(B);
+    for (size_t b = 0; b < B; ++b) {
+      const auto& p = plan_.tracks[b];
+      ft.crop[b].resize(kImageFloats);
+      crop_tensor(rgb, p.cs.centre[2 * f], p.cs.centre[2 * f + 1], p.sides[size_t(f)], p.track.left,
+                  ft.crop[b].data());
     }
-    const int64_t keep_from = w + 1 < windows.size() ? windows[w + 1].frames.front() : n;
-    cache.erase(cache.begin(), cache.lower_bound(keep_from));
-    progress.update(std::min<int64_t>(last + 1, n));
+    for (int side = 0; side < 2; ++side)
+      if (need_side_[side]) {
+        ft.full[side].resize(kImageFloats);
+        full_frame_tensor(rgb, side == 1, ft.full[side].data());
+      }
+    cache_.emplace(f, std::move(ft));
+    times.preprocess += since(t0);
   }
-  progress.finish();
+}
+
+std::vector<ClipTensors> WindowProducer::produce(size_t w, StageTimes& times) {
+  if (w != next_ || w >= plan_.windows.size())
+    throw std::logic_error("WindowProducer: windows are produced once each, in order");
+  ++next_;
+  const auto& frames = plan_.windows[w].frames;
+  decode_through(*std::max_element(frames.begin(), frames.end()), times);
 
   auto t0 = Clock::now();
+  const size_t B = plan_.tracks.size(), T = frames.size();
+  std::vector<ClipTensors> clips(B);
+  for (size_t b = 0; b < B; ++b) {
+    ClipTensors& c = clips[b];
+    c.img.resize(T * kImageFloats);
+    c.orig_img.resize(c.img.size());
+    const int side = plan_.tracks[b].track.left ? 1 : 0;
+    for (size_t t = 0; t < T; ++t) {
+      const FrameTensors& ft = cache_.at(frames[t]);
+      std::copy(ft.crop[b].begin(), ft.crop[b].end(), c.img.begin() + t * kImageFloats);
+      std::copy(ft.full[side].begin(), ft.full[side].end(), c.orig_img.begin() + t * kImageFloats);
+    }
+  }
+  const int64_t keep_from = w + 1 < plan_.windows.size() ? plan_.windows[w + 1].frames.front() : plan_.frames;
+  cache_.erase(cache_.begin(), cache_.lower_bound(keep_from));
+  times.preprocess += since(t0);
+  return clips;
+}
+
+std::vector<ClipOut> run_clips(Network& net, const ManoModel& mano,
+                               const std::vector<const ClipTensors*>& clips, int T) {
+  const ModelConfig& c = net.config();
+  const size_t per_clip = size_t(T) * kImageFloats;
+  WindowInput in;
+  in.B = int(clips.size());
+  in.T = T;
+  in.img.resize(clips.size() * per_clip);
+  in.orig_img.resize(in.img.size());
+  for (size_t b = 0; b < clips.size(); ++b) {
+    if (clips[b]->img.size() != per_clip || clips[b]->orig_img.size() != per_clip)
+      throw std::logic_error("run_clips: a clip does not hold T frames");
+    std::copy(clips[b]->img.begin(), clips[b]->img.end(), in.img.begin() + b * per_clip);
+    std::copy(clips[b]->orig_img.begin(), clips[b]->orig_img.end(), in.orig_img.begin() + b * per_clip);
+  }
+  const NetOutputs o = net.run(in, false);
+  if (o.pred_vertices.empty()) throw std::logic_error("run_video: the network has no hand model");
+  const int J = c.dec.npose / 6;
+  const size_t V = size_t(mano.V), K = size_t(mano.num_out_joints()), nb = size_t(c.dec.nbetas);
+  std::vector<ClipOut> outs(clips.size());
+  for (size_t b = 0; b < clips.size(); ++b) {
+    auto& slots = outs[b];
+    slots.resize(size_t(T));
+    for (int t = 0; t < T; ++t) {
+      const size_t i = b * size_t(T) + size_t(t);
+      SlotOut& s = slots[size_t(t)];
+      s.s = o.pred_cam[i * 3];
+      s.ux = o.pred_cam[i * 3 + 1];
+      s.uy = o.pred_cam[i * 3 + 2];
+      s.depth = o.pred_depth[i * size_t(c.dec.aux_dim)];
+      s.R.resize(size_t(J) * 9);
+      std::copy_n(o.global_orient.begin() + i * 9, 9, s.R.begin());
+      std::copy_n(o.hand_pose.begin() + i * size_t(J - 1) * 9, size_t(J - 1) * 9, s.R.begin() + 9);
+      s.betas.assign(o.betas.begin() + i * nb, o.betas.begin() + (i + 1) * nb);
+      s.vertices.assign(o.pred_vertices.begin() + i * V * 3, o.pred_vertices.begin() + (i + 1) * V * 3);
+      s.joints.assign(o.pred_keypoints_3d.begin() + i * K * 3, o.pred_keypoints_3d.begin() + (i + 1) * K * 3);
+    }
+  }
+  return outs;
+}
+
+std::vector<TrackResult> assemble_tracks(const VideoPlan& plan,
+                                         const std::vector<std::vector<ClipOut>>& outs,
+                                         Uplift mode, const ManoModel& mano, const ModelConfig& c) {
+  const int64_t n = plan.frames;
+  const int T = plan.T, J = c.dec.npose / 6;
+  const auto& windows = plan.windows;
+  if (outs.size() != plan.tracks.size()) throw std::logic_error("assemble_tracks: one output per track");
   std::vector<int64_t> faces(mano.faces.begin(), mano.faces.end());
-  for (int b = 0; b < B; ++b) {
-    const PreparedTrack& p = tracks[size_t(b)];
-    CameraSetup cam{W, H, intr, p.track.left};
+  std::vector<TrackResult> results;
+  for (size_t b = 0; b < plan.tracks.size(); ++b) {
+    const PreparedTrack& p = plan.tracks[b];
+    if (outs[b].size() != windows.size()) throw std::logic_error("assemble_tracks: one output per window");
+    CameraSetup cam{plan.width, plan.height, plan.intr, p.track.left};
     std::vector<UpliftWindow> uw(windows.size());
     for (size_t w = 0; w < windows.size(); ++w) {
       uw[w].box_size = window_box_size(p.sides, windows[w].frames);
       for (int t = 0; t < T; ++t) {
-        const SlotOut& s = outs[size_t(b)][w][size_t(t)];
+        const SlotOut& s = outs[b][w][size_t(t)];
         const int64_t f = windows[w].frames[size_t(t)];
         uw[w].slots.push_back({s.s, s.ux, s.uy, s.depth, p.cs.centre[2 * f], p.cs.centre[2 * f + 1]});
       }
     }
-    const auto tr = uplift(uw, opts.uplift, cam);
+    const auto tr = uplift(uw, mode, cam);
 
     TrackResult res;
     res.id = p.track.id;
@@ -191,7 +204,7 @@ RunResult infer_video(const RunOptions& opts, Network& net, const ManoModel& man
     res.frames = int(n);
     res.V = mano.V;
     res.K = mano.num_out_joints();
-    res.intr = intr;
+    res.intr = plan.intr;
     res.faces = faces_for_side(faces, p.track.left);
     const size_t V = size_t(res.V), K = size_t(res.K);
     res.valid.assign(size_t(n), 1);
@@ -207,8 +220,8 @@ RunResult infer_video(const RunOptions& opts, Network& net, const ManoModel& man
     res.joints.resize(size_t(n) * K * 3);
     res.keypoints_2d.resize(size_t(n) * K * 2);
     for (int64_t f = 0; f < n; ++f) {
-      const SlotRef ref = refs[size_t(f)];
-      const SlotOut& s = outs[size_t(b)][size_t(ref.window)][size_t(ref.slot)];
+      const SlotRef ref = plan.refs[size_t(f)];
+      const SlotOut& s = outs[b][size_t(ref.window)][size_t(ref.slot)];
       const Vec3& t = tr[size_t(ref.window)][size_t(ref.slot)];
       const Box& bx = p.filled.boxes[size_t(f)];
       res.interpolated[size_t(f)] = p.filled.valid[size_t(f)] ? 0 : 1;
@@ -224,12 +237,39 @@ RunResult infer_video(const RunOptions& opts, Network& net, const ManoModel& man
       to_camera(zero, 1, t, p.track.left, &res.transl[size_t(f) * 3]);
       to_camera(s.vertices.data(), V, t, p.track.left, &res.vertices[size_t(f) * V * 3]);
       to_camera(s.joints.data(), K, t, p.track.left, &res.joints[size_t(f) * K * 3]);
-      project(&res.joints[size_t(f) * K * 3], K, intr, &res.keypoints_2d[size_t(f) * K * 2]);
+      project(&res.joints[size_t(f) * K * 3], K, plan.intr, &res.keypoints_2d[size_t(f) * K * 2]);
     }
-    r.tracks.push_back(std::move(res));
+    results.push_back(std::move(res));
   }
+  return results;
+}
+
+RunResult infer_video(const RunOptions& opts, Network& net, const ManoModel& mano) {
+  RunResult r;
+  VideoSource video(opts.video);
+  const VideoPlan plan = plan_video(opts, net.config(), video);
+  r.skipped = plan.skipped;
+  WindowProducer producer(plan, video, opts.video);
+  std::vector<std::vector<ClipOut>> outs(plan.tracks.size(), std::vector<ClipOut>(plan.windows.size()));
+  Progress progress("haptic run", plan.frames, opts.quiet);
+  for (size_t w = 0; w < plan.windows.size(); ++w) {
+    const std::vector<ClipTensors> clips = producer.produce(w, r.times);
+    std::vector<const ClipTensors*> ptrs;
+    for (const auto& c : clips) ptrs.push_back(&c);
+    auto t0 = Clock::now();
+    std::vector<ClipOut> o = run_clips(net, mano, ptrs, plan.T);
+    r.times.network += since(t0);
+    for (size_t b = 0; b < o.size(); ++b) outs[b][w] = std::move(o[b]);
+    const auto& frames = plan.windows[w].frames;
+    progress.update(std::min<int64_t>(*std::max_element(frames.begin(), frames.end()) + 1, plan.frames));
+  }
+  progress.finish();
+
+  auto t0 = Clock::now();
+  r.tracks = assemble_tracks(plan, outs, opts.uplift, mano, net.config());
   r.times.uplift = since(t0);
-  r.frames = n;
+  r.frames = plan.frames;
+  r.fps = plan.fps;
   return r;
 }
 
@@ -241,8 +281,11 @@ void write_outputs(const RunOptions& opts, const RunResult& r, const std::string
   fs::create_directories(opts.out, ec);
   if (!fs::is_directory(opts.out))
     throw InputError("--out " + opts.out + ": cannot create the output folder");
-  VideoSource video(opts.video);
-  const float fps = float(video.fps());
+  // Opening the video counts its frames by decoding it, so it is opened only when its frames
+  // (overlay) or its frame rate (not known from the inference) are needed.
+  std::unique_ptr<VideoSource> video;
+  if (opts.videos || r.fps <= 0) video = std::make_unique<VideoSource>(opts.video);
+  const float fps = float(r.fps > 0 ? r.fps : video->fps());
   for (size_t i = 0; i < r.tracks.size(); ++i) {
     const TrackResult& t = r.tracks[i];
     const fs::path base = fs::path(opts.out) / t.id;
@@ -255,7 +298,7 @@ void write_outputs(const RunOptions& opts, const RunResult& r, const std::string
   if (opts.videos) {
     cv::Mat rgb;
     FrameSource frames = [&](cv::Mat& bgr) {
-      if (!video.next(rgb)) return false;
+      if (!video->next(rgb)) return false;
       cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
       return true;
     };

@@ -2,17 +2,35 @@
 // `haptic run` as a library: one video and its boxes in, per-track 4D trajectories and every
 // output file out (SPEC §3-§5). The network is loaded by the caller, so `haptic batch` runs many
 // videos on one loaded model.
+//
+// The work is split into stages that `haptic batch` runs on different threads and interleaves
+// across videos; infer_video chains them for one video:
+//   plan_video      boxes read and checked against the video, tracks filled and smoothed, windows
+//   WindowProducer  frames decoded in order, each window's crops and full frames as clip tensors
+//   run_clips       any clips (of one video or several) as one network call, outputs per clip
+//   assemble_tracks the slots of every window lifted to camera space, one TrackResult per track
+//   write_outputs   the files
+// Each clip's outputs depend on that clip only (the network has no cross-clip operation), so
+// how clips are grouped into calls does not change the results.
 #include "host/outputs/track_result.h"
 #include "host/track_boxes.h"
 #include "host/trajectory.h"
+#include "host/windows.h"
 #include "model/network.h"
 
 #include <nlohmann/json.hpp>
 
+#include <cstdint>
+#include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
+namespace cv { class Mat; }
+
 namespace haptic {
+
+class VideoSource;
 
 struct RunOptions {
   std::string video, boxes, out;
@@ -34,6 +52,7 @@ struct RunResult {
   std::vector<TrackResult> tracks;
   std::vector<std::string> skipped;  // warnings: tracks left out and why
   int64_t frames = 0;
+  double fps = 0;  // the video's frame rate (0: unknown, write_outputs reads it from the video)
   StageTimes times;
 };
 
@@ -45,5 +64,83 @@ RunResult run_video(const RunOptions& opts, Network& net, const ManoModel& mano)
 RunResult infer_video(const RunOptions& opts, Network& net, const ManoModel& mano);
 void write_outputs(const RunOptions& opts, const RunResult& r, const std::string& device,
                    const std::string& backend);
+
+// ---- The stages ----
+
+struct PreparedTrack {
+  Track track;
+  FilledTrack filled;
+  CentreScale cs;
+  std::vector<float> sides;
+};
+
+// Everything known about a video before its first frame is decoded.
+struct VideoPlan {
+  int width = 0, height = 0;
+  int64_t frames = 0;
+  double fps = 0;
+  Intrinsics intr;
+  int T = 0;
+  std::vector<PreparedTrack> tracks;  // the clips of every window, in this order
+  std::vector<Window> windows;
+  std::vector<SlotRef> refs;          // where each frame's result comes from
+  std::vector<std::string> skipped;   // tracks left out and why
+};
+
+// Reads and checks the boxes against the opened video and the model (InputError naming the
+// file and field), fills gaps, smooths the boxes and cuts the windows. Warnings about skipped
+// tracks go to stderr unless opts.quiet (they are in plan.skipped either way).
+VideoPlan plan_video(const RunOptions& opts, const ModelConfig& c, const VideoSource& video);
+
+constexpr size_t kImageFloats = size_t(3) * 256 * 256;
+
+// One track's T frames of one window: crops and full frames, (T, 3, 256, 256) each.
+struct ClipTensors {
+  std::vector<float> img, orig_img;
+};
+
+// Decodes the video once, in order, and builds each window's clips as its frames arrive; a
+// frame's tensors are dropped once no later window needs them.
+class WindowProducer {
+ public:
+  // The crop of every track and the full frame of each side, for one frame.
+  struct FrameTensors {
+    std::vector<std::vector<float>> crop;  // per track
+    std::vector<float> full[2];            // [right, left]
+  };
+
+  WindowProducer(const VideoPlan& plan, VideoSource& video, const std::string& video_path);
+  ~WindowProducer();
+  size_t windows() const;
+  // The clips of window w (one per plan track); windows must be asked for in order.
+  // Adds to times.decode and times.preprocess.
+  std::vector<ClipTensors> produce(size_t w, StageTimes& times);
+
+ private:
+  void decode_through(int64_t last, StageTimes& times);
+  const VideoPlan& plan_;
+  VideoSource& video_;
+  std::string path_;
+  std::map<int64_t, FrameTensors> cache_;
+  bool need_side_[2] = {false, false};
+  size_t next_ = 0;
+};
+
+// What one window slot of one track gave.
+struct SlotOut {
+  float s = 0, ux = 0, uy = 0, depth = 0;
+  std::vector<float> R, betas, vertices, joints;
+};
+using ClipOut = std::vector<SlotOut>;  // T slots
+
+// The clips as one network window (B = clips.size(), all with T frames) and its outputs split
+// per clip. The network must carry the hand model.
+std::vector<ClipOut> run_clips(Network& net, const ManoModel& mano,
+                               const std::vector<const ClipTensors*>& clips, int T);
+
+// outs[track][window] from run_clips, lifted to camera space: one result per plan track.
+std::vector<TrackResult> assemble_tracks(const VideoPlan& plan,
+                                         const std::vector<std::vector<ClipOut>>& outs,
+                                         Uplift mode, const ManoModel& mano, const ModelConfig& c);
 
 }  // namespace haptic

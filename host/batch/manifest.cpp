@@ -1,0 +1,213 @@
+#include "host/batch/manifest.h"
+
+#include "model/io/array.h"
+
+#include <nlohmann/json.hpp>
+
+#include <cctype>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+
+namespace haptic {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string resolve(const std::string& p, const std::string& base_dir) {
+  const fs::path path(p);
+  if (path.is_absolute() || base_dir.empty()) return path.lexically_normal().string();
+  return (fs::path(base_dir) / path).lexically_normal().string();
+}
+
+std::string default_name(const std::string& video) {
+  fs::path p = fs::path(video).lexically_normal();
+  if (!p.has_filename()) p = p.parent_path();  // a folder of images given as "frames/"
+  std::string s = p.stem().string();
+  return s.empty() ? std::string("video") : s;
+}
+
+// The fields of one text line; InputError for an unclosed quote.
+std::vector<std::string> split_fields(const std::string& line, const std::string& where) {
+  std::vector<std::string> out;
+  size_t i = 0;
+  while (i < line.size()) {
+    while (i < line.size() && std::isspace(static_cast<unsigned char>(line[i]))) ++i;
+    if (i >= line.size() || line[i] == '#') break;
+    std::string f;
+    if (line[i] == '"') {
+      ++i;
+      bool closed = false;
+      while (i < line.size()) {
+        char ch = line[i++];
+        if (ch == '"') {
+          closed = true;
+          break;
+        }
+        if (ch == '\\' && i < line.size() && (line[i] == '"' || line[i] == '\\')) ch = line[i++];
+        f += ch;
+      }
+      if (!closed) throw InputError(where + ": a quoted field has no closing \"");
+    } else {
+      while (i < line.size() && !std::isspace(static_cast<unsigned char>(line[i]))) f += line[i++];
+    }
+    out.push_back(std::move(f));
+  }
+  return out;
+}
+
+float parse_number(const std::string& s, const std::string& where, const char* field) {
+  char* end = nullptr;
+  const float v = std::strtof(s.c_str(), &end);
+  if (s.empty() || end != s.c_str() + s.size() || !std::isfinite(v))
+    throw InputError(where + ": " + field + " '" + s + "' is not a number");
+  return v;
+}
+
+void check_focal(const IntrinsicsFlags& k, const std::string& where) {
+  if (k.fx && *k.fx <= 0) throw InputError(where + ": fx must be > 0 pixels");
+  if (k.fy && *k.fy <= 0) throw InputError(where + ": fy must be > 0 pixels");
+}
+
+std::vector<ManifestEntry> parse_text(const std::string& text, const std::string& path,
+                                      const std::string& base_dir) {
+  std::vector<ManifestEntry> out;
+  std::istringstream in(text);
+  std::string line;
+  int no = 0;
+  while (std::getline(in, line)) {
+    ++no;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    const std::string where = path + ":" + std::to_string(no);
+    auto f = split_fields(line, where);
+    if (f.empty()) continue;
+    if (f.size() != 2 && f.size() != 3 && f.size() != 6 && f.size() != 7)
+      throw InputError(where + ": expected `video boxes [name] [fx fy cx cy]` (2, 3, 6 or 7 fields), found " +
+                       std::to_string(f.size()));
+    ManifestEntry e;
+    e.where = where;
+    e.video = resolve(f[0], base_dir);
+    e.boxes = resolve(f[1], base_dir);
+    if (f.size() == 3 || f.size() == 7) e.name = f[2];
+    if (f.size() >= 6) {
+      const size_t k = f.size() - 4;
+      e.intrinsics.fx = parse_number(f[k], where, "fx");
+      e.intrinsics.fy = parse_number(f[k + 1], where, "fy");
+      e.intrinsics.cx = parse_number(f[k + 2], where, "cx");
+      e.intrinsics.cy = parse_number(f[k + 3], where, "cy");
+      check_focal(e.intrinsics, where);
+    }
+    out.push_back(std::move(e));
+  }
+  return out;
+}
+
+std::string json_string(const nlohmann::json& o, const char* key, const std::string& where, bool required) {
+  auto it = o.find(key);
+  if (it == o.end()) {
+    if (required) throw InputError(where + ": missing \"" + key + "\" (a path)");
+    return {};
+  }
+  if (!it->is_string() || it->get<std::string>().empty())
+    throw InputError(where + ": \"" + key + "\" must be a non-empty string");
+  return it->get<std::string>();
+}
+
+std::vector<ManifestEntry> parse_json(const std::string& text, const std::string& path,
+                                      const std::string& base_dir) {
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw InputError(path + ": not valid JSON (" + e.what() + ")");
+  }
+  if (!j.is_array()) throw InputError(path + ": expected a JSON list of {\"video\", \"boxes\", ...} objects");
+  std::vector<ManifestEntry> out;
+  for (size_t i = 0; i < j.size(); ++i) {
+    const std::string where = path + ": [" + std::to_string(i) + "]";
+    const auto& o = j[i];
+    if (!o.is_object()) throw InputError(where + ": expected an object {\"video\", \"boxes\", ...}");
+    for (const auto& [key, v] : o.items())
+      if (key != "video" && key != "boxes" && key != "name" && key != "intrinsics")
+        throw InputError(where + ": unknown field \"" + key + "\" (video, boxes, name, intrinsics)");
+    ManifestEntry e;
+    e.where = where;
+    e.video = resolve(json_string(o, "video", where, true), base_dir);
+    e.boxes = resolve(json_string(o, "boxes", where, true), base_dir);
+    e.name = json_string(o, "name", where, false);
+    if (auto it = o.find("intrinsics"); it != o.end()) {
+      if (!it->is_object()) throw InputError(where + ".intrinsics: expected {\"fx\", \"fy\"?, \"cx\"?, \"cy\"?}");
+      std::optional<float>* slot[4] = {&e.intrinsics.fx, &e.intrinsics.fy, &e.intrinsics.cx, &e.intrinsics.cy};
+      const char* names[4] = {"fx", "fy", "cx", "cy"};
+      for (const auto& [key, v] : it->items()) {
+        int k = 0;
+        while (k < 4 && key != names[k]) ++k;
+        if (k == 4) throw InputError(where + ".intrinsics: unknown field \"" + key + "\" (fx, fy, cx, cy)");
+        if (!v.is_number()) throw InputError(where + ".intrinsics." + key + ": expected a number");
+        *slot[k] = v.get<float>();
+      }
+      check_focal(e.intrinsics, where + ".intrinsics");
+    }
+    out.push_back(std::move(e));
+  }
+  return out;
+}
+
+}  // namespace
+
+std::string bad_output_name(const std::string& name) {
+  if (name.empty()) return "it is empty";
+  if (name[0] == '.') return "it starts with '.' (reserved for the batch's own files)";
+  for (char ch : name)
+    if (ch == '/' || ch == '\\' || ch == '\0' || static_cast<unsigned char>(ch) < 32)
+      return "it holds '/', '\\' or a control character";
+  const auto starts = [&](const char* p) { return name.rfind(p, 0) == 0; };
+  const bool json = name.size() >= 5 && name.compare(name.size() - 5, 5, ".json") == 0;
+  if (json && (starts("summary") || starts("failures"))) return "it is the name of a batch report";
+  return {};
+}
+
+std::vector<ManifestEntry> parse_manifest(const std::string& text, const std::string& path,
+                                          const std::string& base_dir) {
+  const size_t first = text.find_first_not_of(" \t\r\n");
+  std::vector<ManifestEntry> out = first != std::string::npos && text[first] == '['
+                                       ? parse_json(text, path, base_dir)
+                                       : parse_text(text, path, base_dir);
+  if (out.empty()) throw InputError(path + ": the manifest lists no videos");
+
+  std::map<std::string, std::string> taken;  // name -> where it was given
+  for (const auto& e : out) {
+    if (e.name.empty()) continue;
+    if (std::string why = bad_output_name(e.name); !why.empty())
+      throw InputError(e.where + ": name '" + e.name + "' cannot be an output folder: " + why);
+    auto [it, fresh] = taken.emplace(e.name, e.where);
+    if (!fresh) throw InputError(e.where + ": name '" + e.name + "' is already used at " + it->second);
+  }
+  for (size_t i = 0; i < out.size(); ++i) {
+    auto& e = out[i];
+    e.index = int(i);
+    if (!e.name.empty()) continue;
+    std::string stem = default_name(e.video);
+    if (!bad_output_name(stem).empty()) stem = "video";
+    std::string name = stem;
+    for (int k = 2; taken.count(name); ++k) name = stem + "-" + std::to_string(k);
+    taken.emplace(name, e.where);
+    e.name = name;
+  }
+  return out;
+}
+
+std::vector<ManifestEntry> read_manifest(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw InputError(path + ": cannot read the manifest");
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return parse_manifest(ss.str(), path, fs::path(path).parent_path().string());
+}
+
+}  // namespace haptic

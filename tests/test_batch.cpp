@@ -1,0 +1,304 @@
+// haptic batch's pieces: the manifest (both spellings, names, errors that point at the line or
+// field), shards that cover the manifest exactly once, the completion marker and the atomic
+// commit of a video's folder, and the property the batching rests on: grouping clips of
+// different videos into one network call gives every clip the bytes it gets alone.
+#include "host/batch/manifest.h"
+#include "host/batch/shard.h"
+#include "host/batch/video_dir.h"
+#include "host/demo_scene.h"
+#include "host/run_pipeline.h"
+#include "host/video_source.h"
+#include "model/io/array.h"
+#include "model/io/weights.h"
+#include "tests/testutil.h"
+
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <set>
+
+namespace haptic {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "(no InputError)";
+}
+
+fs::path temp_dir(const std::string& what) {
+  fs::path p = fs::temp_directory_path() / ("haptic_test_batch_" + what + "_" + std::to_string(getpid()));
+  fs::remove_all(p);
+  fs::create_directories(p);
+  return p;
+}
+
+bool same_bytes(const std::vector<float>& a, const std::vector<float>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(float)) == 0;
+}
+
+void write_file(const fs::path& p, const std::string& text) {
+  std::ofstream f(p, std::ios::binary);
+  f << text;
+}
+
+TEST(BatchManifest, TextLinesNamesAndPaths) {
+  const std::string text =
+      "# videos of the day\n"
+      "\n"
+      "a.mp4 a.json\n"
+      "  sub/a.mp4   sub/a.csv   # the same stem: a-2\n"
+      "/abs/b.mp4 b.json named\n"
+      "\"with space/c d.mp4\" c.json 1000 1001 320 240\n"
+      "e.mp4 e.json a-2x 900 900 10.5 20\r\n"
+      "frames/ f.json\n";
+  auto m = parse_manifest(text, "m.txt", "/data");
+  ASSERT_EQ(m.size(), 6u);
+  EXPECT_EQ(m[0].video, "/data/a.mp4");
+  EXPECT_EQ(m[0].boxes, "/data/a.json");
+  EXPECT_EQ(m[0].name, "a");
+  EXPECT_EQ(m[0].where, "m.txt:3");
+  EXPECT_EQ(m[1].name, "a-2");
+  EXPECT_EQ(m[1].boxes, "/data/sub/a.csv");
+  EXPECT_EQ(m[2].video, "/abs/b.mp4");
+  EXPECT_EQ(m[2].name, "named");
+  EXPECT_EQ(m[3].video, "/data/with space/c d.mp4");
+  EXPECT_EQ(m[3].name, "c d");
+  ASSERT_TRUE(m[3].intrinsics.fx && m[3].intrinsics.cy);
+  EXPECT_FLOAT_EQ(*m[3].intrinsics.fx, 1000.f);
+  EXPECT_FLOAT_EQ(*m[3].intrinsics.fy, 1001.f);
+  EXPECT_FLOAT_EQ(*m[3].intrinsics.cy, 240.f);
+  EXPECT_EQ(m[4].name, "a-2x");
+  EXPECT_FLOAT_EQ(*m[4].intrinsics.cx, 10.5f);
+  EXPECT_EQ(m[5].name, "frames");
+  for (int i = 0; i < 6; ++i) EXPECT_EQ(m[size_t(i)].index, i);
+}
+
+TEST(BatchManifest, ExplicitNamesAreReservedFirst) {
+  // The second line's default name would be "x"; the third line claims it explicitly.
+  auto m = parse_manifest("x.mp4 x.json x-2\nx.mp4 y.json\nz.mp4 z.json x\n", "m.txt", "");
+  EXPECT_EQ(m[0].name, "x-2");
+  EXPECT_EQ(m[1].name, "x-3");
+  EXPECT_EQ(m[2].name, "x");
+  std::set<std::string> names;
+  for (const auto& e : m) names.insert(e.name);
+  EXPECT_EQ(names.size(), m.size());
+}
+
+TEST(BatchManifest, Json) {
+  const std::string text = R"([
+    {"video": "v1.mp4", "boxes": "b1.json"},
+    {"video": "v2.mp4", "boxes": "/b2.csv", "name": "two", "intrinsics": {"fx": 800, "cx": 100}}
+  ])";
+  auto m = parse_manifest(text, "m.json", "base");
+  ASSERT_EQ(m.size(), 2u);
+  EXPECT_EQ(m[0].video, "base/v1.mp4");
+  EXPECT_EQ(m[0].name, "v1");
+  EXPECT_EQ(m[1].boxes, "/b2.csv");
+  EXPECT_EQ(m[1].name, "two");
+  EXPECT_FLOAT_EQ(*m[1].intrinsics.fx, 800.f);
+  EXPECT_FALSE(m[1].intrinsics.fy.has_value());
+  EXPECT_FLOAT_EQ(*m[1].intrinsics.cx, 100.f);
+  EXPECT_EQ(m[1].where, "m.json: [1]");
+}
+
+TEST(BatchManifest, ErrorsNameTheLineAndField) {
+  const auto text = [](const std::string& t) { return error_of([&] { parse_manifest(t, "m.txt", ""); }); };
+  EXPECT_NE(text("a.mp4 a.json\nonly_one_field\n").find("m.txt:2: expected `video boxes"), std::string::npos);
+  EXPECT_NE(text("a.mp4 a.json n 1 2 3\n").find("m.txt:1: fx 'n' is not a number"), std::string::npos);  // 6 fields: no name
+  EXPECT_NE(text("a.mp4 a.json 1 2 3\n").find("found 5"), std::string::npos);
+  EXPECT_NE(text("a.mp4 a.json n 1e3 x 3 4\n").find("m.txt:1: fy 'x' is not a number"), std::string::npos);
+  EXPECT_NE(text("a.mp4 a.json -5 5 3 4\n").find("fx must be > 0"), std::string::npos);
+  EXPECT_NE(text("\"a.mp4 a.json\n").find("m.txt:1: a quoted field has no closing"), std::string::npos);
+  EXPECT_NE(text("a.mp4 a.json n\nb.mp4 b.json n\n").find("m.txt:2: name 'n' is already used at m.txt:1"),
+            std::string::npos);
+  EXPECT_NE(text("a.mp4 a.json .hidden\n").find("starts with '.'"), std::string::npos);
+  EXPECT_NE(text("a.mp4 a.json x/y\n").find("cannot be an output folder"), std::string::npos);
+  EXPECT_NE(text("a.mp4 a.json summary.json\n").find("batch report"), std::string::npos);
+  EXPECT_NE(text("# nothing\n\n").find("m.txt: the manifest lists no videos"), std::string::npos);
+  const auto json = [](const std::string& t) { return error_of([&] { parse_manifest(t, "m.json", ""); }); };
+  EXPECT_NE(json("[{\"video\": \"a\", \"boxes\": \"b\"}, {\"video\": \"c\"}]").find("m.json: [1]: missing \"boxes\""),
+            std::string::npos);
+  EXPECT_NE(json("[{\"video\": \"a\", \"boxes\": \"b\", \"nmae\": \"x\"}]").find("unknown field \"nmae\""),
+            std::string::npos);
+  EXPECT_NE(json("[{\"video\": 3, \"boxes\": \"b\"}]").find("\"video\" must be a non-empty string"), std::string::npos);
+  EXPECT_NE(json("[{\"video\": \"a\", \"boxes\": \"b\", \"intrinsics\": {\"fx\": \"9\"}}]")
+                .find("m.json: [0].intrinsics.fx: expected a number"),
+            std::string::npos);
+  EXPECT_NE(json("[{\"video\": \"a\", \"boxes\": \"b\"},]").find("m.json: not valid JSON"), std::string::npos);
+  EXPECT_NE(json("[3]").find("m.json: [0]: expected an object"), std::string::npos);
+  EXPECT_NE(error_of([] { read_manifest("/nonexistent/m.txt"); }).find("/nonexistent/m.txt: cannot read"),
+            std::string::npos);
+}
+
+TEST(BatchShard, ShardsCoverTheManifestExactlyOnce) {
+  std::string text;
+  for (int i = 0; i < 23; ++i) text += "v" + std::to_string(i) + ".mp4 b.json\n";
+  const auto all = parse_manifest(text, "m.txt", "");
+  for (int n = 1; n <= 6; ++n) {
+    std::vector<int> seen(all.size(), 0);
+    size_t lo = all.size(), hi = 0;
+    for (int i = 0; i < n; ++i) {
+      const auto part = select_shard(all, parse_shard(std::to_string(i) + "/" + std::to_string(n)));
+      lo = std::min(lo, part.size());
+      hi = std::max(hi, part.size());
+      for (const auto& e : part) ++seen[size_t(e.index)];
+    }
+    for (size_t k = 0; k < seen.size(); ++k) EXPECT_EQ(seen[k], 1) << "entry " << k << " of " << n << " shards";
+    EXPECT_LE(hi - lo, 1u) << n << " shards";
+  }
+  EXPECT_EQ(parse_shard("2/5").tag(), ".shard-2-of-5");
+  EXPECT_EQ(parse_shard("0/1").tag(), "");
+  for (const char* bad : {"3", "5/5", "-1/4", "1/0", "a/b", "1/2x", "/2", "1/"})
+    EXPECT_NE(error_of([&] { parse_shard(bad); }).find(std::string("--shard '") + bad + "'"), std::string::npos)
+        << bad;
+}
+
+TEST(BatchVideoDir, DoneMarkerAndCommit) {
+  const fs::path out = temp_dir("dir");
+  const std::string stage = staging_dir(out.string(), "clip");
+  fs::create_directories(stage);
+  write_file(fs::path(stage) / "a.npz", "first");
+  write_file(fs::path(stage) / "summary.json", "{}");
+  const nlohmann::json fp = {{"weights", "abc"}};
+  const std::string final_dir = (out / "clip").string();
+  EXPECT_EQ(check_done_marker(final_dir, fp, nullptr), DoneState::Missing);
+  write_done_marker(stage, fp);
+  commit_video_dir(stage, final_dir);
+  EXPECT_FALSE(fs::exists(stage));
+  EXPECT_EQ(check_done_marker(final_dir, fp, nullptr), DoneState::Complete);
+  std::string why;
+  EXPECT_EQ(check_done_marker(final_dir, {{"weights", "xyz"}}, &why), DoneState::Changed);
+  EXPECT_NE(why.find("weights"), std::string::npos) << why;
+
+  // A second commit replaces the folder whole.
+  fs::create_directories(stage);
+  write_file(fs::path(stage) / "a.npz", "second");
+  write_done_marker(stage, fp);
+  commit_video_dir(stage, final_dir);
+  std::ifstream f(fs::path(final_dir) / "a.npz");
+  std::string s;
+  f >> s;
+  EXPECT_EQ(s, "second");
+  EXPECT_FALSE(fs::exists(fs::path(final_dir) / "summary.json"));
+  EXPECT_FALSE(fs::exists(stage));
+  EXPECT_EQ(check_done_marker(final_dir, fp, nullptr), DoneState::Complete);
+
+  write_file(fs::path(final_dir) / "a.npz", "secxnd");  // same size, other bytes
+  EXPECT_EQ(check_done_marker(final_dir, fp, &why), DoneState::Damaged);
+  EXPECT_NE(why.find("a.npz"), std::string::npos) << why;
+  fs::remove(fs::path(final_dir) / "a.npz");
+  EXPECT_EQ(check_done_marker(final_dir, fp, &why), DoneState::Damaged);
+  write_file(fs::path(final_dir) / ".done", "{\"files\": [");
+  EXPECT_EQ(check_done_marker(final_dir, fp, &why), DoneState::Damaged);
+
+  fs::create_directories(stage);
+  write_file(fs::path(stage) / "x", "half");
+  discard_staging(out.string(), "clip");
+  EXPECT_FALSE(fs::exists(stage));
+  fs::remove_all(out);
+}
+
+// Every window of two demo videos, run one window per call (as `haptic run` does) and in
+// shuffled groups across both videos: the same bytes for every clip on Vulkan. The cpu backend
+// is not bit-reproducible even from one run to the next (the same call twice can differ in the
+// last bits), so there the groups must agree to float rounding.
+void grouping_leaves_results_unchanged(Backend backend) {
+  const bool exact = backend == Backend::Vulkan;
+  const fs::path dir = temp_dir(std::string("group_") + backend_name(backend));
+  const DemoScene a = make_demo_scene((dir / "a").string(), 3, 4);
+  const DemoScene b = make_demo_scene((dir / "b").string(), 4, 5);
+  const Weights w = load_weights(a.weights);
+  const ManoModel mano = *mano_from_weights(w);
+  NetworkOptions no;
+  no.backend = backend;
+  auto net = make_network(w, no, &mano);
+  RunOptions opts;
+  opts.quiet = true;
+  opts.smoothing = BoxSmoothing::None;  // the boxes do not matter here, only the grouping
+  opts.window = 3;                      // short windows: several per video, quickly
+
+  struct Item {
+    size_t video, window;
+    std::vector<ClipTensors> clips;
+    std::vector<ClipOut> alone;
+  };
+  std::vector<Item> items;
+  int T = 0;
+  for (size_t v = 0; v < 2; ++v) {
+    const DemoScene& s = v ? b : a;
+    opts.video = s.video;
+    opts.boxes = s.boxes;
+    VideoSource video(s.video);
+    const VideoPlan plan = plan_video(opts, net->config(), video);
+    T = plan.T;
+    WindowProducer producer(plan, video, s.video);
+    StageTimes times;
+    for (size_t k = 0; k < producer.windows(); ++k) {
+      Item it{v, k, producer.produce(k, times), {}};
+      std::vector<const ClipTensors*> ptrs;
+      for (const auto& c : it.clips) ptrs.push_back(&c);
+      it.alone = run_clips(*net, mano, ptrs, T);
+      items.push_back(std::move(it));
+    }
+  }
+  ASSERT_GE(items.size(), 4u);
+  std::mt19937 rng(7);
+  std::vector<size_t> order(items.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::shuffle(order.begin(), order.end(), rng);
+  // Groups of 3 windows, then one group of everything.
+  for (size_t group : {size_t(3), items.size()}) {  // mixed groups, then every window at once
+    for (size_t g = 0; g < order.size(); g += group) {
+      std::vector<const ClipTensors*> ptrs;
+      std::vector<std::pair<size_t, size_t>> who;  // (item, clip)
+      for (size_t i = g; i < std::min(order.size(), g + group); ++i)
+        for (size_t c = 0; c < items[order[i]].clips.size(); ++c) {
+          ptrs.push_back(&items[order[i]].clips[c]);
+          who.emplace_back(order[i], c);
+        }
+      const auto outs = run_clips(*net, mano, ptrs, T);
+      for (size_t k = 0; k < who.size(); ++k) {
+        const ClipOut& x = outs[k];
+        const ClipOut& y = items[who[k].first].alone[who[k].second];
+        SCOPED_TRACE("group of " + std::to_string(ptrs.size()) + " clips, video " +
+                     std::to_string(items[who[k].first].video) + " window " +
+                     std::to_string(items[who[k].first].window) + " clip " + std::to_string(who[k].second));
+        ASSERT_EQ(x.size(), y.size());
+        for (size_t t = 0; t < x.size(); ++t) {
+          const std::vector<float> hx = {x[t].s, x[t].ux, x[t].uy, x[t].depth};
+          const std::vector<float> hy = {y[t].s, y[t].ux, y[t].uy, y[t].depth};
+          const std::pair<const std::vector<float>*, const std::vector<float>*> pairs[] = {
+              {&hx, &hy}, {&x[t].R, &y[t].R}, {&x[t].betas, &y[t].betas},
+              {&x[t].vertices, &y[t].vertices}, {&x[t].joints, &y[t].joints}};
+          const char* names[] = {"camera/depth", "R", "betas", "vertices", "joints"};
+          for (size_t q = 0; q < 5; ++q) {
+            if (exact) {
+              EXPECT_TRUE(same_bytes(*pairs[q].first, *pairs[q].second)) << names[q] << ", slot " << t;
+            } else {
+              ASSERT_EQ(pairs[q].first->size(), pairs[q].second->size());
+              const double scale = std::max(1.0, test::max_abs(*pairs[q].second));
+              EXPECT_LE(test::max_abs_diff(*pairs[q].first, *pairs[q].second), 1e-5 * scale)
+                  << names[q] << ", slot " << t;
+            }
+          }
+        }
+      }
+    }
+  }
+  fs::remove_all(dir);
+}
+
+TEST(BatchGrouping, ClipsOfManyVideosInOneCallCpu) { grouping_leaves_results_unchanged(Backend::Cpu); }
+TEST(BatchGrouping, ClipsOfManyVideosInOneCallVulkan) { grouping_leaves_results_unchanged(Backend::Vulkan); }
+
+}  // namespace
+}  // namespace haptic
