@@ -35,7 +35,12 @@ Block::Block(const Context& ctx, VkDeviceSize size, bool host_visible) : ctx_(ct
   VkMemoryAllocateInfo ai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
   ai.allocationSize = req.size;
   ai.memoryTypeIndex = ctx.memory_type(req.memoryTypeBits, required, preferred);
-  VkResult r = vkAllocateMemory(ctx.device(), &ai, nullptr, &memory_);
+  // More than the whole heap can never succeed; some drivers (CPU devices) would still try to
+  // reserve it from the system, so refuse here with the same message.
+  const VkDeviceSize heap =
+      ctx.memory().memoryHeaps[ctx.memory().memoryTypes[ai.memoryTypeIndex].heapIndex].size;
+  VkResult r = req.size > heap ? VK_ERROR_OUT_OF_DEVICE_MEMORY
+                               : vkAllocateMemory(ctx.device(), &ai, nullptr, &memory_);
   if (r != VK_SUCCESS) {
     vkDestroyBuffer(ctx.device(), buffer_, nullptr);
     throw Error("cannot allocate " + std::to_string(size >> 20) + " MiB of Vulkan memory on '" +

@@ -192,6 +192,11 @@ std::vector<std::string> split_csv(const std::string& line) {
   return f;
 }
 
+// A track holds one entry per frame up to the last one named, so one short line naming a
+// large frame would allocate for every frame before it: bound the frames over all tracks
+// (4M frames are over 38 hours of 30 fps video).
+constexpr int64_t kMaxFrameEntries = int64_t{1} << 22;
+
 bool parse_int(const std::string& s, int64_t& v) {
   if (s.empty()) return false;
   char* end = nullptr;
@@ -217,6 +222,7 @@ BoxesFile parse_boxes_csv(const std::string& text, const std::string& path) {
   BoxesFile out;
   out.csv = true;
   std::map<std::string, size_t> index;  // track id -> position in out.tracks
+  size_t entries = 0;                   // frames held over all tracks
   std::istringstream in(text);
   std::string line;
   int lineno = 0;
@@ -243,7 +249,9 @@ BoxesFile parse_boxes_csv(const std::string& text, const std::string& path) {
                      std::to_string(f.size()));
     if (!parse_int(f[0], frame)) fail(path, where + ", field frame: expected an integer, got '" + f[0] + "'");
     if (frame < 0) fail(path, where + ", field frame: negative frame index " + f[0]);
-    if (frame > 100000000) fail(path, where + ", field frame: frame index " + f[0] + " is implausibly large");
+    if (frame >= kMaxFrameEntries)
+      fail(path, where + ", field frame: frame index " + f[0] + " is implausibly large (at most " +
+                     std::to_string(kMaxFrameEntries - 1) + ")");
     const std::string& id = f[1];
     check_track_id(id, path, where + ", field track");
     bool left = false;
@@ -273,6 +281,10 @@ BoxesFile parse_boxes_csv(const std::string& text, const std::string& path) {
                      " on line " + std::to_string(*std::max_element(t.csv_lines.begin(), t.csv_lines.end())) +
                      " and is now " + (left ? "left" : "right"));
     if (t.boxes.size() <= static_cast<size_t>(frame)) {
+      entries += size_t(frame) + 1 - t.boxes.size();
+      if (entries > size_t(kMaxFrameEntries))
+        fail(path, where + ": frame " + f[0] + " of track '" + id + "' takes the tracks past " +
+                       std::to_string(kMaxFrameEntries) + " frames in all (implausibly long)");
       t.boxes.resize(frame + 1);
       t.csv_lines.resize(frame + 1, 0);
     }

@@ -1,11 +1,13 @@
 // haptic: 4D hand trajectories from monocular video (HaPTIC) on any Vulkan device.
 #include "host/command.h"
+#include "host/signals.h"
 
 #include <algorithm>
 #include <cstdio>
 #include <exception>
 
 int main(int argc, char** argv) {
+  haptic::install_signal_cleanup();
   CLI::App app{"haptic: 4D hand trajectories from monocular videos (HaPTIC) on Vulkan"};
   app.require_subcommand(1);
   auto cmds = haptic::commands();

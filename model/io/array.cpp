@@ -127,7 +127,8 @@ Array make(DType t, std::vector<int64_t> shape, const std::vector<T>& values) {
     throw std::invalid_argument("Array: " + std::to_string(values.size()) +
                                 " values for shape " + a.shape_str());
   a.bytes.resize(values.size() * sizeof(T));
-  std::memcpy(a.bytes.data(), values.data(), a.bytes.size());
+  // memcpy from an empty vector's null data() is undefined even for 0 bytes (UBSan finding).
+  if (!values.empty()) std::memcpy(a.bytes.data(), values.data(), a.bytes.size());
   return a;
 }
 }  // namespace

@@ -143,6 +143,27 @@ bool as_tensor(const Value* v, TensorView& out, const std::string& where) {
   out.stride = int_tuple(a[3], "stride", where);
   if (out.offset < 0 || out.size.size() != out.stride.size())
     throw InputError(where + ": size and stride differ in length, or the offset is negative");
+  // Every extent, stride and offset comes from the file: the element count and the last
+  // element reached must be computed without overflow before anything is allocated or read.
+  int64_t n = 1, last = out.offset;
+  bool overflow = false;
+  for (size_t i = 0; i < out.size.size(); ++i) {
+    overflow = overflow || __builtin_mul_overflow(n, out.size[i], &n);
+    int64_t reach = 0;
+    if (out.size[i] > 0)
+      overflow = overflow || __builtin_mul_overflow(out.size[i] - 1, out.stride[i], &reach) ||
+                 __builtin_add_overflow(last, reach, &last);
+  }
+  if (overflow || n > (int64_t{1} << 40))
+    throw InputError(where + ": view size, stride and offset describe an implausibly large tensor");
+  if (n > 0 && last >= out.storage.numel)
+    throw InputError(where + ": view at offset " + std::to_string(out.offset) + " reaches element " +
+                     std::to_string(last) + " of a storage of " + std::to_string(out.storage.numel));
+  // A view can hold more elements than its storage only by repeating them (stride 0, as
+  // expand() makes); weights never do, and materialising one could take any amount of memory.
+  if (n > out.storage.numel)
+    throw InputError(where + ": view of " + std::to_string(n) + " elements over a storage of " +
+                     std::to_string(out.storage.numel) + " (expanded views are not supported)");
   return true;
 }
 
@@ -299,13 +320,18 @@ Checkpoint read_checkpoint(const std::string& path, const CheckpointOptions& opt
       const std::string member = top + "/data/" + t.storage.key;
       const int64_t idx = zip.find(member);
       if (idx < 0) throw InputError(path + ": storage '" + member + "' (for '" + key + "') is missing");
-      std::vector<uint8_t> data = zip.read(idx);
-      const uint64_t need = static_cast<uint64_t>(t.storage.numel) * dtype_size(t.storage.dtype);
-      if (data.size() < need)
-        throw InputError(path + ": storage '" + member + "' holds " + std::to_string(data.size()) +
-                         " bytes, its persistent id says " + std::to_string(need));
-      it = storages.emplace(t.storage.key, std::move(data)).first;
+      it = storages.emplace(t.storage.key, zip.read(idx)).first;
     }
+    // Checked for every view: two persistent ids may name one storage with different counts
+    // or dtypes, and each view is bounded by its own.
+    const size_t esz = dtype_size(t.storage.dtype);
+    if (static_cast<uint64_t>(t.storage.numel) > it->second.size() / esz)
+      throw InputError(path + ": storage '" + top + "/data/" + t.storage.key + "' holds " +
+                       std::to_string(it->second.size()) + " bytes, its persistent id says " +
+                       (uint64_t(t.storage.numel) <= UINT64_MAX / esz
+                            ? std::to_string(uint64_t(t.storage.numel) * esz)
+                            : std::string("over 2^64")) +
+                       " (" + std::to_string(t.storage.numel) + " elements, for '" + key + "')");
     if (out.state_dict.count(key)) throw InputError(tw + ": key appears twice");
     const bool last = --users[t.storage.key] == 0;
     if (last && whole_storage(t, it->second)) {

@@ -39,14 +39,10 @@ struct Entry {
 
 }  // namespace
 
-Safetensors read_safetensors(const std::string& path) {
-  File f(std::fopen(path.c_str(), "rb"), &std::fclose);
-  if (!f) throw InputError(path + ": cannot open (" + std::strerror(errno) + ")");
-  if (std::fseek(f.get(), 0, SEEK_END) != 0) throw InputError(path + ": cannot seek");
-  const long fsize_l = std::ftell(f.get());
-  if (fsize_l < 0) throw InputError(path + ": cannot tell the file size");
-  const uint64_t fsize = static_cast<uint64_t>(fsize_l);
-  std::rewind(f.get());
+namespace {
+
+// Reads from any stream of known size: a file, or memory through fmemopen.
+Safetensors read_stream(const File& f, uint64_t fsize, const std::string& path) {
   uint8_t len8[8];
   if (fsize < 8 || std::fread(len8, 1, 8, f.get()) != 8)
     throw InputError(path + ": not a safetensors file (shorter than the 8-byte header length)");
@@ -140,6 +136,26 @@ Safetensors read_safetensors(const std::string& path) {
       throw InputError(path + ": tensor '" + en.name + "': cannot read its data (truncated?)");
   }
   return out;
+}
+
+}  // namespace
+
+Safetensors read_safetensors(const std::string& path) {
+  File f(std::fopen(path.c_str(), "rb"), &std::fclose);
+  if (!f) throw InputError(path + ": cannot open (" + std::strerror(errno) + ")");
+  if (std::fseek(f.get(), 0, SEEK_END) != 0) throw InputError(path + ": cannot seek");
+  const long fsize_l = std::ftell(f.get());
+  if (fsize_l < 0) throw InputError(path + ": cannot tell the file size");
+  std::rewind(f.get());
+  return read_stream(f, static_cast<uint64_t>(fsize_l), path);
+}
+
+Safetensors read_safetensors_bytes(const void* data, size_t size, const std::string& where) {
+  if (size < 8)
+    throw InputError(where + ": not a safetensors file (shorter than the 8-byte header length)");
+  File f(fmemopen(const_cast<void*>(data), size, "rb"), &std::fclose);
+  if (!f) throw InputError(where + ": cannot read from memory (" + std::strerror(errno) + ")");
+  return read_stream(f, size, where);
 }
 
 void write_safetensors(const std::string& path, const ArrayMap& tensors,

@@ -13,6 +13,8 @@ struct Safetensors {
 };
 
 Safetensors read_safetensors(const std::string& path);
+// The same from memory; `where` names the source in messages.
+Safetensors read_safetensors_bytes(const void* data, size_t size, const std::string& where);
 // Atomic (temporary name, then rename).
 void write_safetensors(const std::string& path, const ArrayMap& tensors,
                        const std::map<std::string, std::string>& metadata);

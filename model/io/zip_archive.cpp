@@ -4,6 +4,7 @@
 
 #include <zip.h>
 
+#include <filesystem>
 #include <memory>
 
 namespace haptic {
@@ -30,6 +31,9 @@ ZipReader::ZipReader(const std::string& path) : path_(path) {
                      "); the file may be truncated or of another format");
   }
   count_ = zip_get_num_entries(za_, 0);
+  std::error_code ec;
+  file_size_ = std::filesystem::file_size(path, ec);
+  if (ec) file_size_ = UINT64_MAX;  // unknown: the size check below then only bounds deflate
 }
 
 ZipReader::~ZipReader() {
@@ -58,6 +62,21 @@ uint64_t ZipReader::member_size(int64_t index) const {
 std::vector<uint8_t> ZipReader::read(int64_t index) const {
   const std::string member = name(index);
   const uint64_t size = member_size(index);
+  // The declared size comes from the file: check it against what the stored bytes can yield
+  // before allocating it, so a forged directory entry cannot ask for gigabytes.
+  zip_stat_t st;
+  zip_stat_init(&st);
+  if (zip_stat_index(za_, static_cast<zip_uint64_t>(index), 0, &st) == 0 &&
+      (st.valid & ZIP_STAT_COMP_SIZE) && (st.valid & ZIP_STAT_COMP_METHOD)) {
+    // Deflate expands at most 1032:1; a stored member is its bytes.
+    const bool stored = st.comp_method == ZIP_CM_STORE;
+    const uint64_t most = stored ? st.comp_size : st.comp_size * 1032 + 1024;
+    if (st.comp_size > file_size_ || size > most)
+      throw InputError(path_ + ": zip member '" + member + "' declares " + std::to_string(size) +
+                       " bytes (" + std::to_string(st.comp_size) + " stored) in a file of " +
+                       std::to_string(file_size_) +
+                       " bytes; the member is larger than the file (damaged or forged archive)");
+  }
   zip_file_t* f = zip_fopen_index(za_, static_cast<zip_uint64_t>(index), 0);
   if (!f)
     throw InputError(path_ + ": cannot open zip member '" + member + "' (" +

@@ -28,6 +28,7 @@ class ZipReader {
  private:
   zip* za_ = nullptr;
   int64_t count_ = 0;
+  uint64_t file_size_ = 0;
   std::string path_;
 };
 

@@ -56,5 +56,7 @@ ManoModel load_mano(const std::string& path);
 // An official MANO_RIGHT.pkl-structured pickle (numpy arrays, chumpy objects, a scipy CSC
 // J_regressor), read with the restricted unpickler; no Python involved.
 ManoModel load_mano_pkl(const std::string& path);
+// The same from memory; `where` names the source in messages.
+ManoModel load_mano_pkl_bytes(const uint8_t* data, size_t size, const std::string& where);
 
 }  // namespace haptic

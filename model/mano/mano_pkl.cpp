@@ -24,11 +24,20 @@ struct Nd {
   bool integer = false;
 };
 
+// Shapes come from the file: -1 when the element count overflows or passes 2^40, which no
+// hand model comes near, so that no product below can overflow.
 int64_t numel(const std::vector<int64_t>& s) {
   int64_t n = 1;
-  for (int64_t d : s) n *= d;
+  for (int64_t d : s) {
+    if (d != 0 && n > (int64_t{1} << 40) / d) return -1;
+    n *= d;
+  }
   return n;
 }
+
+// A dense matrix built from a sparse one takes rows * cols doubles, however few the stored
+// values: bound it (MANO's J_regressor is 16 x 778).
+constexpr int64_t kMaxDense = int64_t{1} << 26;
 
 std::string shape_str(const std::vector<int64_t>& s) {
   Array a;
@@ -64,14 +73,21 @@ class Reader {
     // chumpy keeps preferred_shape as whatever it was given, sometimes an array.
     Nd nd = array(x, field);
     std::vector<int64_t> s;
-    for (double d : nd.v) s.push_back(static_cast<int64_t>(d));
+    for (double d : nd.v) {
+      if (!(d >= 0 && d <= double(int64_t{1} << 40) && d == double(int64_t(d))))
+        fail(field, "shape entry " + std::to_string(d) + " is not a plausible extent");
+      s.push_back(static_cast<int64_t>(d));
+    }
     return s;
   }
 
   // Any value that stands for an array: numpy ndarray, chumpy Ch / Select, scipy CSC.
   Nd array(const Value* x, const std::string& field, int depth = 0) const {
     if (!x) fail(field, "missing");
-    if (depth > 32) fail(field, "objects nested too deeply");
+    // Memo references let one object be reached many times (Select of Select of ...), so
+    // both the depth and the total work are bounded; a real model nests two levels.
+    if (depth > 8) fail(field, "objects nested too deeply");
+    if (++visits_ > 4096) fail(field, "too many array objects (shared references?)");
     if (x->kind != Kind::Object)
       fail(field, "expected an array (numpy, chumpy or scipy sparse), got " + x->describe());
     if (x->s == "numpy.core.multiarray._reconstruct") return ndarray(x, field);
@@ -116,9 +132,9 @@ class Reader {
 
     size_t size = 0;
     char kind = 0;
-    if (descr.size() >= 2 && std::strchr("fiub", descr[0])) {
+    if (descr.size() == 2 && std::strchr("fiub", descr[0]) && descr[1] >= '1' && descr[1] <= '8') {
       kind = descr[0];
-      size = std::stoul(descr.substr(1));
+      size = size_t(descr[1] - '0');
     } else if (descr == "bool" || descr == "?") {
       kind = 'b';
       size = 1;
@@ -128,6 +144,7 @@ class Reader {
                     (kind == 'b' && size == 1);
     if (!ok) fail(field, "numpy dtype '" + descr + "' is not a plain number type");
     const int64_t n = numel(nd.shape);
+    if (n < 0) fail(field, "numpy array shape " + shape_str(nd.shape) + " is implausibly large");
     if (b.size() != size_t(n) * size)
       fail(field, "numpy array data holds " + std::to_string(b.size()) + " bytes, expected " +
                       std::to_string(n * size) + " for shape " + shape_str(nd.shape) + " of " + descr);
@@ -179,7 +196,7 @@ class Reader {
     Nd out;
     const Value* ps = x->state->get("preferred_shape");
     out.shape = ps ? as_shape(ps, field + ".preferred_shape") : std::vector<int64_t>{int64_t(idx.v.size())};
-    if (numel(out.shape) != int64_t(idx.v.size()))
+    if (numel(out.shape) < 0 || numel(out.shape) != int64_t(idx.v.size()))
       fail(field, "chumpy Select picks " + std::to_string(idx.v.size()) +
                       " values, which do not fill preferred_shape " + shape_str(out.shape));
     out.integer = a.integer;
@@ -203,6 +220,8 @@ class Reader {
     Nd ind = array(st->get("indices"), field + ".indices", depth + 1);
     Nd ptr = array(st->get("indptr"), field + ".indptr", depth + 1);
     const int64_t rows = shape[0], cols = shape[1];
+    if (numel(shape) < 0 || numel(shape) > kMaxDense)
+      fail(field, "scipy csc_matrix of shape " + shape_str(shape) + " is too large for a dense hand-model array");
     if (int64_t(ptr.v.size()) != cols + 1)
       fail(field, "scipy csc_matrix indptr has " + std::to_string(ptr.v.size()) + " entries, expected " +
                       std::to_string(cols + 1));
@@ -226,6 +245,7 @@ class Reader {
   }
 
   std::string where_;
+  mutable int visits_ = 0;
 };
 
 bool allowed(const std::string& module, const std::string& name) {
@@ -244,10 +264,14 @@ ManoModel load_mano_pkl(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path + ": cannot open the MANO pickle");
   std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  return load_mano_pkl_bytes(bytes.data(), bytes.size(), path);
+}
+
+ManoModel load_mano_pkl_bytes(const uint8_t* data, size_t size, const std::string& path) {
   pickle::Policy policy;
   policy.allow = allowed;
   policy.refusal_hint = "a MANO pickle holds only numpy, chumpy and scipy.sparse data";
-  pickle::Tree tree = pickle::unpickle(bytes.data(), bytes.size(), policy, path);
+  pickle::Tree tree = pickle::unpickle(data, size, policy, path);
   const Value* root = tree.root();
   if (!root || root->kind != Kind::Dict)
     throw InputError(path + ": a MANO pickle holds a dict, got " + (root ? root->describe() : std::string("nothing")));
