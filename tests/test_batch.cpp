@@ -23,16 +23,10 @@
 namespace haptic {
 namespace {
 
+using haptic::test::error_of;
+
 namespace fs = std::filesystem;
 
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "(no InputError)";
-}
 
 fs::path temp_dir(const std::string& what) {
   fs::path p = fs::temp_directory_path() / ("haptic_test_batch_" + what + "_" + std::to_string(getpid()));

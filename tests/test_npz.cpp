@@ -19,6 +19,8 @@ using namespace haptic;
 
 namespace {
 
+using haptic::test::error_of;
+
 fs::path temp_dir() {
   fs::path d = fs::temp_directory_path() /
                ("haptic_test_npz_" + std::to_string(::getpid()) + "_" +
@@ -78,14 +80,6 @@ void spit(const fs::path& p, const std::vector<uint8_t>& b, size_t n) {
   f.write(reinterpret_cast<const char*>(b.data()), static_cast<std::streamsize>(n));
 }
 
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "<no InputError>";
-}
 
 bool have_numpy() {
   return std::system("/usr/bin/python3 -c 'import numpy' >/dev/null 2>&1") == 0;

@@ -6,6 +6,8 @@
 #include <filesystem>
 #include <memory>
 
+#include <unistd.h>
+
 namespace haptic::test {
 
 hvk::Context& vk() {
@@ -26,6 +28,19 @@ std::vector<float> random_floats(size_t n, uint64_t seed, float lo, float hi) {
   std::vector<float> v(n);
   for (auto& x : v) x = d(rng);
   return v;
+}
+
+TempDir::TempDir() {
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  p = std::filesystem::temp_directory_path() /
+      ("haptic_test_" + std::to_string(::getpid()) + "_" + (info ? info->name() : "none"));
+  std::filesystem::remove_all(p);
+  std::filesystem::create_directories(p);
+}
+
+TempDir::~TempDir() {
+  std::error_code ec;
+  std::filesystem::remove_all(p, ec);
 }
 
 double max_abs(const std::vector<float>& a) {

@@ -2,10 +2,13 @@
 // What every test shares: one Vulkan context per process, fixture lookup with a clear skip,
 // seeded random data (the seed is printed on failure), and error measures.
 #include "engine/context.h"
+#include "model/io/array.h"
 
 #include <gtest/gtest.h>
 
 #include <cstdint>
+#include <filesystem>
+#include <functional>
 #include <random>
 #include <string>
 #include <vector>
@@ -24,6 +27,25 @@ std::string fixture(const std::string& name);
 
 // Deterministic data; tests print the seed with SCOPED_TRACE so a failure can be rerun.
 std::vector<float> random_floats(size_t n, uint64_t seed, float lo = -1.f, float hi = 1.f);
+
+// The message of the InputError that f throws, or "<no InputError>" (tests search it for the
+// file, field and expectation the error must name).
+inline std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "<no InputError>";
+}
+
+// A folder of its own for the running test, removed afterwards; `dir / "name"` is a path in it.
+struct TempDir {
+  std::filesystem::path p;
+  TempDir();
+  ~TempDir();
+  std::string operator/(const std::string& name) const { return (p / name).string(); }
+};
 
 double max_abs(const std::vector<float>& a);
 double max_abs_diff(const std::vector<float>& a, const std::vector<float>& b);
