@@ -321,6 +321,18 @@ uint32_t Context::memory_type(uint32_t type_bits, VkMemoryPropertyFlags required
   return static_cast<uint32_t>(fallback);
 }
 
+void Context::create_command_buffer(VkCommandPool* pool, VkCommandBuffer* cmd) const {
+  VkCommandPoolCreateInfo pi{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
+  pi.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
+  pi.queueFamilyIndex = queue_family_;
+  HVK_CHECK(vkCreateCommandPool(device_, &pi, nullptr, pool));
+  VkCommandBufferAllocateInfo ai{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
+  ai.commandPool = *pool;
+  ai.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
+  ai.commandBufferCount = 1;
+  HVK_CHECK(vkAllocateCommandBuffers(device_, &ai, cmd));
+}
+
 void Context::submit_and_wait(VkCommandBuffer cmd) const {
   VkSubmitInfo si{VK_STRUCTURE_TYPE_SUBMIT_INFO};
   si.commandBufferCount = 1;

@@ -67,6 +67,10 @@ class Context {
   uint32_t memory_type(uint32_t type_bits, VkMemoryPropertyFlags required,
                        VkMemoryPropertyFlags preferred = 0) const;
 
+  // A resettable command pool on the compute queue with one primary buffer in it (the caller
+  // destroys the pool, which frees the buffer).
+  void create_command_buffer(VkCommandPool* pool, VkCommandBuffer* cmd) const;
+
   // Submits a recorded command buffer and waits for it to finish.
   void submit_and_wait(VkCommandBuffer cmd) const;
 

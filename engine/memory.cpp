@@ -103,15 +103,7 @@ VkDeviceSize Arena::bytes_reserved() const {
 
 Transfer::Transfer(const Context& ctx, VkDeviceSize staging_bytes) : ctx_(ctx) {
   staging_ = std::make_unique<Block>(ctx, staging_bytes, true);
-  VkCommandPoolCreateInfo pi{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
-  pi.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
-  pi.queueFamilyIndex = ctx.queue_family();
-  HVK_CHECK(vkCreateCommandPool(ctx.device(), &pi, nullptr, &pool_));
-  VkCommandBufferAllocateInfo ai{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
-  ai.commandPool = pool_;
-  ai.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
-  ai.commandBufferCount = 1;
-  HVK_CHECK(vkAllocateCommandBuffers(ctx.device(), &ai, &cmd_));
+  ctx.create_command_buffer(&pool_, &cmd_);
 }
 
 Transfer::~Transfer() { vkDestroyCommandPool(ctx_.device(), pool_, nullptr); }

@@ -17,15 +17,7 @@ bool overlaps(VkBuffer b, VkDeviceSize lo, VkDeviceSize hi, const std::vector<R>
 }  // namespace
 
 Recorder::Recorder(const Context& ctx) : ctx_(ctx) {
-  VkCommandPoolCreateInfo pi{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
-  pi.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
-  pi.queueFamilyIndex = ctx.queue_family();
-  HVK_CHECK(vkCreateCommandPool(ctx.device(), &pi, nullptr, &pool_));
-  VkCommandBufferAllocateInfo ai{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
-  ai.commandPool = pool_;
-  ai.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
-  ai.commandBufferCount = 1;
-  HVK_CHECK(vkAllocateCommandBuffers(ctx.device(), &ai, &cmd_));
+  ctx.create_command_buffer(&pool_, &cmd_);
 }
 
 Recorder::~Recorder() {
