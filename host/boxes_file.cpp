@@ -1,5 +1,6 @@
 #include "host/boxes_file.h"
 
+#include "host/json_text.h"
 #include "model/io/array.h"
 
 #include <nlohmann/json.hpp>
@@ -70,17 +71,6 @@ void check_box(const Box& b, const std::string& path, const std::string& where) 
                    " has zero or negative size (expected x2 > x1 and y2 > y1)");
 }
 
-// "line L, column C" of a byte offset, for nlohmann's parse errors (which count bytes).
-std::string line_column(const std::string& text, size_t byte) {
-  size_t end = std::min(byte == 0 ? 0 : byte - 1, text.size());
-  size_t line = 1, col = 1;
-  for (size_t i = 0; i < end; ++i) {
-    if (text[i] == '\n') ++line, col = 1;
-    else ++col;
-  }
-  return "line " + std::to_string(line) + ", column " + std::to_string(col);
-}
-
 float json_number(const nlohmann::json& j, const std::string& path, const std::string& where) {
   if (!j.is_number()) fail(path, where + ": expected a number, got " + std::string(j.type_name()));
   double v = j.get<double>();
@@ -110,24 +100,7 @@ Intrinsics json_intrinsics(const nlohmann::json& j, const std::string& path) {
 }  // namespace
 
 BoxesFile parse_boxes_json(const std::string& text, const std::string& path) {
-  nlohmann::json doc;
-  try {
-    doc = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
-    std::string msg = e.what();
-    // Keep nlohmann's explanation, drop its "[json.exception...] parse error at ...:" prefix.
-    size_t colon = msg.find(": ", msg.find("parse error"));
-    std::string why = colon == std::string::npos ? msg : msg.substr(colon + 2);
-    fail(path, "malformed JSON at " + line_column(text, e.byte) + ": " + why);
-  } catch (const nlohmann::json::out_of_range& e) {
-    // A number too large for a double (1e999): nlohmann gives the token but not its place.
-    std::string msg = e.what();
-    size_t q = msg.find('\'');
-    std::string token = q == std::string::npos ? "" : msg.substr(q + 1, msg.rfind('\'') - q - 1);
-    size_t at = token.empty() ? std::string::npos : text.find(token);
-    std::string where = at == std::string::npos ? "" : " at " + line_column(text, at + 1);
-    fail(path, "malformed JSON" + where + ": the number '" + token + "' is not finite (expected a finite number)");
-  }
+  const nlohmann::json doc = parse_json_text(text, path);
   if (!doc.is_object()) fail(path, "expected a JSON object with a \"tracks\" array");
   if (!doc.contains("tracks")) fail(path, "tracks: missing (expected an array of tracks)");
   const auto& tracks = doc["tracks"];

@@ -1,5 +1,6 @@
 #include "host/refine/keypoints_file.h"
 
+#include "host/json_text.h"
 #include "model/io/array.h"
 
 #include <nlohmann/json.hpp>
@@ -21,30 +22,10 @@ std::string type_of(const nlohmann::json& v) {
   return std::string(v.type_name());
 }
 
-std::string line_column(const std::string& text, size_t byte) {
-  size_t end = std::min(byte == 0 ? 0 : byte - 1, text.size());
-  size_t line = 1, col = 1;
-  for (size_t i = 0; i < end; ++i) {
-    if (text[i] == '\n') ++line, col = 1;
-    else ++col;
-  }
-  return "line " + std::to_string(line) + ", column " + std::to_string(col);
-}
-
 }  // namespace
 
 KeypointsFile parse_keypoints_json(const std::string& text, const std::string& path, int K) {
-  nlohmann::json doc;
-  try {
-    doc = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
-    std::string msg = e.what();
-    size_t colon = msg.find(": ", msg.find("parse error"));
-    fail(path, "malformed JSON at " + line_column(text, e.byte) + ": " +
-                   (colon == std::string::npos ? msg : msg.substr(colon + 2)));
-  } catch (const nlohmann::json::out_of_range&) {
-    fail(path, "malformed JSON: a number is not finite (expected finite numbers)");
-  }
+  const nlohmann::json doc = parse_json_text(text, path);
   if (!doc.is_object() || !doc.contains("tracks"))
     fail(path, "expected an object {\"tracks\": {\"<track id>\": [frame, ...]}}, got " + type_of(doc) +
                    (doc.is_object() ? " without 'tracks'" : ""));
