@@ -123,6 +123,26 @@ TEST(Npy, FortranOrderAndBigEndianAreConverted) {
   EXPECT_EQ(a.to_i64(), (std::vector<int64_t>{1, 2, 3, 4, 5, 6}));
 }
 
+// An empty array's other dims still make strides (fortran_to_c), so they are bounded too; a
+// plausible empty array still reads. Found by the npy fuzzer.
+TEST(Npy, EmptyArraysWithHugeOtherDimsAreRefused) {
+  auto npy = [](const std::string& shape) {
+    std::string header = "{'descr': '<i8', 'fortran_order': True, 'shape': " + shape + ", }";
+    header.append(128 - 10 - header.size() - 1, ' ');
+    header += '\n';
+    std::vector<uint8_t> b = {0x93, 'N', 'U', 'M', 'P', 'Y', 1, 0, static_cast<uint8_t>(header.size()), 0};
+    b.insert(b.end(), header.begin(), header.end());
+    return b;
+  };
+  auto huge = npy("(0, 666264, 6666626, 60, 26664)");
+  EXPECT_NE(error_of([&] { read_npy_bytes(huge.data(), huge.size(), "e.npy"); }).find("e.npy: shape is implausibly large"),
+            std::string::npos);
+  auto fine = npy("(3, 0, 4)");
+  Array a = read_npy_bytes(fine.data(), fine.size(), "e.npy");
+  EXPECT_EQ(a.shape, (std::vector<int64_t>{3, 0, 4}));
+  EXPECT_EQ(a.numel(), 0);
+}
+
 TEST(Npy, BadHeadersAreClearErrors) {
   auto good = write_npy_bytes(Array::f32({2, 2}, {1, 2, 3, 4}));
   auto with_header = [&](std::string h) {

@@ -146,6 +146,12 @@ def main():
     put("boxes_csv", "header", b"frame,track,side,x1,y1,x2,y2\n0,a,right,10,20,110,140\n"
         b"2,a,right,11,21,111,141\n1,b,left,300,200,380,290\n")
     put("boxes_csv", "no_header", b"# comment\n0, h1 ,left,1.5,2.5,30,40\r\n\n3,h1,left,1e1,2,30,40\n")
+    # keypoints for refine: 21 points per frame, null frames and null points
+    pts = [[10.0 + i, 20.5 - i, 0.9 if i % 3 else 0.0] for i in range(21)]
+    put("keypoints_json", "two_tracks", json.dumps({"tracks": {
+        "right_0": [pts, None, [None if i == 4 else p for i, p in enumerate(pts)]],
+        "7": [None, [[0, 0, 0]] * 21]}}).encode())
+    put("keypoints_json", "minimal", json.dumps({"tracks": {"a": [[[1, 2, 1]] * 21]}}).encode())
 
 
 if __name__ == "__main__":

@@ -39,6 +39,22 @@ int64_t Array::numel() const {
   return n;
 }
 
+// The other dims are bounded even when one is 0: strides are products of them, and an empty
+// (0, 2^40, 2^40) array would overflow those.
+int64_t checked_numel(const std::vector<int64_t>& shape, const std::string& where) {
+  int64_t nonzero = 1;
+  bool empty = false;
+  for (int64_t dim : shape) {
+    if (dim == 0) {
+      empty = true;
+      continue;
+    }
+    if (nonzero > (int64_t{1} << 40) / dim) throw InputError(where + ": shape is implausibly large");
+    nonzero *= dim;
+  }
+  return empty ? 0 : nonzero;
+}
+
 std::string Array::shape_str() const {
   std::string s = "(";
   for (size_t i = 0; i < shape.size(); ++i) {

@@ -20,6 +20,10 @@ enum class DType { F32, F64, F16, BF16, I64, I32, I16, I8, U8, Bool, U32 };
 size_t dtype_size(DType t);
 const char* dtype_name(DType t);  // "float32", "int64", ...
 
+// The element count of a shape read from a file, refusing (InputError naming `where`) one whose
+// non-zero dims multiply past 2^40 elements.
+int64_t checked_numel(const std::vector<int64_t>& shape, const std::string& where);
+
 struct Array {
   DType dtype = DType::F32;
   std::vector<int64_t> shape;

@@ -203,16 +203,6 @@ bool is_text(const std::string& descr) {
   return descr.size() >= 2 && (descr[1] == 'U' || descr[1] == 'S');
 }
 
-int64_t checked_numel(const std::vector<int64_t>& shape, const std::string& where) {
-  int64_t n = 1;
-  for (int64_t dim : shape) {
-    if (dim != 0 && n > (int64_t{1} << 40) / dim)
-      throw InputError(where + ": shape is implausibly large");
-    n *= dim;
-  }
-  return n;
-}
-
 void append_utf8(std::string& out, uint32_t c) {
   if (c < 0x80) {
     out += static_cast<char>(c);

@@ -95,16 +95,14 @@ Safetensors read_stream(const File& f, uint64_t fsize, const std::string& path) 
     Array a;
     a.dtype = d->second;
     if (!js.is_array()) throw InputError(where + ": 'shape' must be a list");
-    uint64_t numel = 1;
     for (const auto& e : js) {
       if (!e.is_number_unsigned())
         throw InputError(where + ": shape entries must be non-negative integers");
-      uint64_t dim = e.get<uint64_t>();
-      if (dim != 0 && numel > (uint64_t{1} << 42) / dim)
-        throw InputError(where + ": shape is implausibly large");
-      numel *= dim;
+      const uint64_t dim = e.get<uint64_t>();
+      if (dim > (uint64_t{1} << 40)) throw InputError(where + ": shape is implausibly large");
       a.shape.push_back(static_cast<int64_t>(dim));
     }
+    const uint64_t numel = static_cast<uint64_t>(checked_numel(a.shape, where));
     if (!jo.is_array() || jo.size() != 2 || !jo[0].is_number_unsigned() ||
         !jo[1].is_number_unsigned())
       throw InputError(where + ": 'data_offsets' must be [begin, end]");

@@ -8,9 +8,10 @@ set(HAPTIC_SANITIZE -fsanitize=address,undefined -fno-sanitize-recover=undefined
     -fno-omit-frame-pointer -g)
 target_compile_options(haptic_formats PRIVATE -fsanitize=fuzzer-no-link ${HAPTIC_SANITIZE})
 
-# The boxes parser lives in the host library, which needs OpenCV and Vulkan; its one file is
-# compiled here instead.
-add_library(haptic_fuzz_boxes STATIC "${CMAKE_SOURCE_DIR}/host/boxes_file.cpp")
+# The boxes and keypoints parsers live in the host library, which needs OpenCV and Vulkan; their
+# files are compiled here instead.
+add_library(haptic_fuzz_boxes STATIC "${CMAKE_SOURCE_DIR}/host/boxes_file.cpp"
+            "${CMAKE_SOURCE_DIR}/host/json_text.cpp" "${CMAKE_SOURCE_DIR}/host/refine/keypoints_file.cpp")
 target_link_libraries(haptic_fuzz_boxes PUBLIC haptic_formats)
 target_compile_options(haptic_fuzz_boxes PRIVATE -fsanitize=fuzzer-no-link ${HAPTIC_SANITIZE})
 

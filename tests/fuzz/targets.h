@@ -5,6 +5,7 @@
 // that is fixed stays fixed. A parser may refuse any input with haptic::InputError; any other
 // exception, a crash, a sanitizer report or an unbounded allocation is a finding.
 #include "host/boxes_file.h"
+#include "host/refine/keypoints_file.h"
 #include "model/io/array.h"
 #include "model/io/checkpoint.h"
 #include "model/io/npz.h"
@@ -17,6 +18,7 @@
 #include <cstdint>
 #include <cstdlib>
 #include <cstdio>
+#include <map>
 #include <string>
 #include <unordered_set>
 #include <utility>
@@ -158,6 +160,21 @@ inline void boxes_csv(const uint8_t* d, size_t n) {
   refuse_ok([&] { boxes(parse_boxes_csv(std::string(reinterpret_cast<const char*>(d), n), "fuzz.csv")); });
 }
 
+// Keypoints are checked against a run whose tracks are those of the file, each as long as the
+// file says, so the fuzzer reaches the per-frame checks as well as the parse.
+inline void keypoints_json(const uint8_t* d, size_t n) {
+  refuse_ok([&] {
+    const std::string path = "fuzz_keypoints.json";
+    refine::KeypointsFile kp = refine::parse_keypoints_json(std::string(reinterpret_cast<const char*>(d), n), path, 21);
+    std::map<std::string, int> run;
+    for (const auto& [id, t] : kp.tracks) {
+      if (t.xyc.size() != size_t(t.frames) * size_t(t.K) * 3 || t.present.size() != size_t(t.frames)) std::abort();
+      run[id] = t.frames;
+    }
+    refine::check_keypoints_against_run(kp, run, path);
+  });
+}
+
 struct Target {
   const char* name;
   void (*run)(const uint8_t*, size_t);
@@ -169,7 +186,8 @@ inline const std::vector<Target>& targets() {
       {"npz", npz},                 {"pickle", pickle_tree},
       {"checkpoint", checkpoint},   {"checkpoint_pickle", checkpoint_pickle},
       {"mano_pkl", mano_pkl},       {"mano", mano},
-      {"boxes_json", boxes_json},   {"boxes_csv", boxes_csv}};
+      {"boxes_json", boxes_json},   {"boxes_csv", boxes_csv},
+      {"keypoints_json", keypoints_json}};
   return t;
 }
 
