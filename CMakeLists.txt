@@ -42,7 +42,11 @@ if(HAPTIC_BUILD_HOST)
   add_subdirectory(host)
   add_subdirectory(tools)
 endif()
-add_subdirectory(bench)
+# A fuzz build instruments the parsers' library for the fuzzers only; the bench would link it
+# without the sanitizer runtime.
+if(NOT HAPTIC_FUZZ)
+  add_subdirectory(bench)
+endif()
 if(HAPTIC_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
