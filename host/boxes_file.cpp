@@ -165,10 +165,8 @@ std::vector<std::string> split_csv(const std::string& line) {
   return f;
 }
 
-// A track holds one entry per frame up to the last one named, so one short line naming a
-// large frame would allocate for every frame before it: bound the frames over all tracks
-// (4M frames are over 38 hours of 30 fps video).
-constexpr int64_t kMaxFrameEntries = int64_t{1} << 22;
+// A frame index beyond any video (4M frames are over 38 hours of 30 fps video) is a typo.
+constexpr int64_t kMaxFrameIndex = int64_t{1} << 22;
 
 bool parse_int(const std::string& s, int64_t& v) {
   if (s.empty()) return false;
@@ -195,7 +193,7 @@ BoxesFile parse_boxes_csv(const std::string& text, const std::string& path) {
   BoxesFile out;
   out.csv = true;
   std::map<std::string, size_t> index;  // track id -> position in out.tracks
-  size_t entries = 0;                   // frames held over all tracks
+  std::vector<std::map<int64_t, CsvBox>> rows;  // per track, by frame
   std::istringstream in(text);
   std::string line;
   int lineno = 0;
@@ -222,9 +220,9 @@ BoxesFile parse_boxes_csv(const std::string& text, const std::string& path) {
                      std::to_string(f.size()));
     if (!parse_int(f[0], frame)) fail(path, where + ", field frame: expected an integer, got '" + f[0] + "'");
     if (frame < 0) fail(path, where + ", field frame: negative frame index " + f[0]);
-    if (frame >= kMaxFrameEntries)
+    if (frame >= kMaxFrameIndex)
       fail(path, where + ", field frame: frame index " + f[0] + " is implausibly large (at most " +
-                     std::to_string(kMaxFrameEntries - 1) + ")");
+                     std::to_string(kMaxFrameIndex - 1) + ")");
     const std::string& id = f[1];
     check_track_id(id, path, where + ", field track");
     bool left = false;
@@ -247,26 +245,21 @@ BoxesFile parse_boxes_csv(const std::string& text, const std::string& path) {
       t.id = id;
       t.left = left;
       out.tracks.push_back(std::move(t));
+      rows.emplace_back();
     }
     Track& t = out.tracks[it->second];
+    auto& track_rows = rows[it->second];
     if (t.left != left)
       fail(path, where + ", field side: track '" + id + "' was " + (t.left ? "left" : "right") +
-                     " on line " + std::to_string(*std::max_element(t.csv_lines.begin(), t.csv_lines.end())) +
-                     " and is now " + (left ? "left" : "right"));
-    if (t.boxes.size() <= static_cast<size_t>(frame)) {
-      entries += size_t(frame) + 1 - t.boxes.size();
-      if (entries > size_t(kMaxFrameEntries))
-        fail(path, where + ": frame " + f[0] + " of track '" + id + "' takes the tracks past " +
-                       std::to_string(kMaxFrameEntries) + " frames in all (implausibly long)");
-      t.boxes.resize(frame + 1);
-      t.csv_lines.resize(frame + 1, 0);
-    }
-    if (t.boxes[frame])
+                     " on line " + std::to_string(track_rows.begin()->second.line) + " and is now " +
+                     (left ? "left" : "right"));
+    auto [row, added] = track_rows.emplace(frame, CsvBox{frame, box, lineno});
+    if (!added)
       fail(path, where + ": track '" + id + "' already has a box for frame " + f[0] + " (line " +
-                     std::to_string(t.csv_lines[frame]) + ")");
-    t.boxes[frame] = box;
-    t.csv_lines[frame] = lineno;
+                     std::to_string(row->second.line) + ")");
   }
+  for (size_t i = 0; i < out.tracks.size(); ++i)
+    for (const auto& [frame, r] : rows[i]) out.tracks[i].csv_rows.push_back(r);
   if (out.tracks.empty()) fail(path, "no boxes (expected lines 'frame,track,side,x1,y1,x2,y2')");
   return out;
 }
@@ -293,13 +286,15 @@ void check_boxes_against_video(BoxesFile& file, int64_t frames, int width, int h
     if (!file.csv) name = "tracks[" + std::to_string(i) + "] ('" + t.id + "')";
     int64_t n = static_cast<int64_t>(t.boxes.size());
     if (file.csv) {
-      if (n > frames) {
-        fail(path, "line " + std::to_string(t.csv_lines.back()) + ": " + name + " has a box for frame " +
-                       std::to_string(n - 1) + " but the video has " + std::to_string(frames) +
+      if (!t.csv_rows.empty() && t.csv_rows.back().frame >= frames) {
+        const CsvBox& last = t.csv_rows.back();
+        fail(path, "line " + std::to_string(last.line) + ": " + name + " has a box for frame " +
+                       std::to_string(last.frame) + " but the video has " + std::to_string(frames) +
                        " frames (0.." + std::to_string(frames - 1) + ")");
       }
-      t.boxes.resize(frames);
-      t.csv_lines.resize(frames, 0);
+      t.boxes.assign(frames, std::nullopt);
+      t.csv_lines.assign(frames, 0);
+      for (const CsvBox& r : t.csv_rows) t.boxes[r.frame] = r.box, t.csv_lines[r.frame] = r.line;
     } else if (n != frames) {
       fail(path, name + ".boxes: has " + std::to_string(n) + " entries but the video has " +
                      std::to_string(frames) + " frames (one box or null per frame expected)");

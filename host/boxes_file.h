@@ -20,13 +20,24 @@ struct Intrinsics {
   float fx = 0, fy = 0, cx = 0, cy = 0;
 };
 
+// One line of a CSV boxes file.
+struct CsvBox {
+  int64_t frame = 0;
+  Box box;
+  int line = 0;
+};
+
 struct Track {
   std::string id;
   bool left = false;
-  std::vector<std::optional<Box>> boxes;  // one per frame (CSV: up to the last frame named)
+  // One per frame. A CSV track names only the frames that have a box, so it is laid out here by
+  // check_boxes_against_video once the video's length is known (a short file naming a large
+  // frame would otherwise allocate for every frame before it); until then it is empty.
+  std::vector<std::optional<Box>> boxes;
   // Where each box came from, so later checks can point at it: the CSV line (0 where no box),
   // empty for JSON (whose messages name the field instead).
   std::vector<int> csv_lines;
+  std::vector<CsvBox> csv_rows;  // CSV only: the track's lines in frame order
 };
 
 struct BoxesFile {
@@ -42,7 +53,7 @@ BoxesFile parse_boxes_json(const std::string& text, const std::string& path);
 BoxesFile parse_boxes_csv(const std::string& text, const std::string& path);
 
 // Checks the boxes against the video: each JSON track has exactly `frames` entries (a CSV track
-// may be shorter and is padded with "no box", never longer), and no box lies entirely outside
+// lays its rows out over `frames`, and names no frame past the end), and no box lies entirely outside
 // the width x height frame (partly outside is fine: the crop pads with zeros).
 void check_boxes_against_video(BoxesFile& boxes, int64_t frames, int width, int height,
                                const std::string& path);

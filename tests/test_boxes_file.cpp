@@ -88,11 +88,14 @@ TEST_F(BoxesFileTest, ReadsCsvWithAndWithoutHeader) {
     ASSERT_EQ(f.tracks.size(), 2u);
     EXPECT_EQ(f.tracks[0].id, "a");
     EXPECT_TRUE(f.tracks[1].left);
-    ASSERT_EQ(f.tracks[0].boxes.size(), 3u);
-    EXPECT_FALSE(f.tracks[0].boxes[1].has_value());
-    EXPECT_FLOAT_EQ(f.tracks[0].boxes[2]->x2, 111.f);
+    ASSERT_EQ(f.tracks[0].csv_rows.size(), 2u);
+    EXPECT_EQ(f.tracks[0].csv_rows[1].frame, 2);
+    EXPECT_TRUE(f.tracks[0].boxes.empty());  // laid out once the video's length is known
     // Frames after a track's last line have no box.
     check_boxes_against_video(f, 5, 640, 480, "b.csv");
+    ASSERT_EQ(f.tracks[0].boxes.size(), 5u);
+    EXPECT_FALSE(f.tracks[0].boxes[1].has_value());
+    EXPECT_FLOAT_EQ(f.tracks[0].boxes[2]->x2, 111.f);
     EXPECT_EQ(f.tracks[1].boxes.size(), 5u);
     EXPECT_FALSE(f.tracks[1].boxes[4].has_value());
     EXPECT_TRUE(f.tracks[1].boxes[1].has_value());

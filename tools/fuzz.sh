@@ -32,10 +32,12 @@ if [ ! -f "$build/CMakeCache.txt" ]; then
 fi
 cmake --build "$build" -j"$jobs" --target $(printf 'fuzz_%s ' "${targets[@]}") >/dev/null
 
+# The zip parsers read from a per-run temporary file: keep it in memory where we can.
+if [ -z "${TMPDIR:-}" ] && [ -d /dev/shm ] && [ -w /dev/shm ]; then export TMPDIR=/dev/shm; fi
 # A leak report would end a run as a finding; the parsers own nothing outside RAII, so keep it.
 export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:symbolize=1}"
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
-printf '%-18s %12s %8s %8s %9s\n' target executions cov ft findings
+printf '%-18s %12s %8s %8s %8s %9s\n' target executions seconds cov ft findings
 for t in "${targets[@]}"; do
   bin="$build/tests/fuzz/fuzz_$t"
   work="$build/corpus/$t" found="$build/findings/$t"
@@ -47,17 +49,19 @@ for t in "${targets[@]}"; do
   log="$build/fuzz_$t.log"
   stamp="$build/.fuzz_$t.start"
   touch "$stamp"
+  t0=$(date +%s)
   set +e
   "$bin" "$work" "${seeds[@]}" -max_total_time="$seconds" -runs="$runs" -max_len=65536 \
     -rss_limit_mb=2048 -malloc_limit_mb=2048 -timeout=10 -print_final_stats=1 \
     -artifact_prefix="$found/" >"$log" 2>&1
   rc=$?
   set -e
+  secs=$(( $(date +%s) - t0 ))
   execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' | tail -1)
   [ -z "$execs" ] && execs=$(grep -oE '^#[0-9]+' "$log" | tail -1 | tr -d '#')
   cov=$(grep -oE 'cov: [0-9]+' "$log" | tail -1 | grep -oE '[0-9]+')
   ft=$(grep -oE 'ft: [0-9]+' "$log" | tail -1 | grep -oE '[0-9]+')
   n=$(find "$found" -type f -newer "$stamp" | wc -l)  # this run's findings only
-  printf '%-18s %12s %8s %8s %9s%s\n' "$t" "${execs:-?}" "${cov:-?}" "${ft:-?}" "$n" \
+  printf '%-18s %12s %8s %8s %8s %9s%s\n' "$t" "${execs:-?}" "$secs" "${cov:-?}" "${ft:-?}" "$n" \
     "$([ $rc -ne 0 ] && echo "  (stopped: rc $rc, see $log)")"
 done

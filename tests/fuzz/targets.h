@@ -147,7 +147,8 @@ inline void mano(const uint8_t* d, size_t n) {
 // frames itself; the fuzzer's tracks x frames is kept small).
 inline void boxes(BoxesFile b) {
   size_t frames = 1;
-  for (const auto& t : b.tracks) frames = std::max(frames, t.boxes.size());
+  for (const auto& t : b.tracks)
+    frames = std::max(frames, t.csv_rows.empty() ? t.boxes.size() : size_t(t.csv_rows.back().frame) + 1);
   if (frames * b.tracks.size() > (size_t{1} << 20)) return;
   check_boxes_against_video(b, int64_t(frames), 640, 480, "fuzz.boxes");
 }
