@@ -113,6 +113,33 @@ VkInstance make_instance(bool validate, bool* debug_utils) {
   return inst;
 }
 
+// The probe behind DeviceInfo::coop_matmul_f16: the features the shader's capabilities need,
+// and the one matrix shape it uses among those the driver lists.
+bool coop_matmul_f16_usable(VkPhysicalDevice pd, uint32_t api_version) {
+  if (!has_device_extension(pd, VK_NV_COOPERATIVE_MATRIX_EXTENSION_NAME) ||
+      !vkGetPhysicalDeviceCooperativeMatrixPropertiesNV)
+    return false;
+  if (api_version < VK_API_VERSION_1_2 && !has_device_extension(pd, VK_KHR_VULKAN_MEMORY_MODEL_EXTENSION_NAME))
+    return false;
+  VkPhysicalDeviceCooperativeMatrixFeaturesNV cm{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_COOPERATIVE_MATRIX_FEATURES_NV};
+  VkPhysicalDeviceVulkanMemoryModelFeatures mm{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_MEMORY_MODEL_FEATURES};
+  cm.pNext = &mm;
+  VkPhysicalDeviceFeatures2 f2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2};
+  f2.pNext = &cm;
+  vkGetPhysicalDeviceFeatures2(pd, &f2);
+  if (!cm.cooperativeMatrix || !mm.vulkanMemoryModel) return false;
+  uint32_t n = 0;
+  if (vkGetPhysicalDeviceCooperativeMatrixPropertiesNV(pd, &n, nullptr) != VK_SUCCESS) return false;
+  std::vector<VkCooperativeMatrixPropertiesNV> props(n, {VK_STRUCTURE_TYPE_COOPERATIVE_MATRIX_PROPERTIES_NV});
+  if (vkGetPhysicalDeviceCooperativeMatrixPropertiesNV(pd, &n, props.data()) != VK_SUCCESS) return false;
+  for (const auto& c : props)
+    if (c.MSize == 16 && c.NSize == 16 && c.KSize == 16 && c.AType == VK_COMPONENT_TYPE_FLOAT16_NV &&
+        c.BType == VK_COMPONENT_TYPE_FLOAT16_NV && c.CType == VK_COMPONENT_TYPE_FLOAT32_NV &&
+        c.DType == VK_COMPONENT_TYPE_FLOAT32_NV && c.scope == VK_SCOPE_SUBGROUP_NV)
+      return true;
+  return false;
+}
+
 DeviceInfo describe(VkPhysicalDevice pd, uint32_t index) {
   DeviceInfo d;
   d.index = index;
@@ -147,6 +174,8 @@ DeviceInfo describe(VkPhysicalDevice pd, uint32_t index) {
   d.storage_16bit = s16.storageBuffer16BitAccess;
   d.shader_float16 = f16_queryable && f16.shaderFloat16;
   d.cooperative_matrix = has_device_extension(pd, "VK_KHR_cooperative_matrix");
+  d.coop_matmul_f16 = d.shader_float16 && d.subgroup_size == 32 && d.max_shared_memory >= 28 * 1024 &&
+                      coop_matmul_f16_usable(pd, p.apiVersion);
 
   VkPhysicalDeviceMemoryProperties mem;
   vkGetPhysicalDeviceMemoryProperties(pd, &mem);
@@ -273,6 +302,18 @@ Context::Context(const ContextOptions& options) {
       s16.pNext = &f16;
       if (info_.api_version < VK_API_VERSION_1_2)
         exts.push_back(VK_KHR_SHADER_FLOAT16_INT8_EXTENSION_NAME);
+    }
+    // The cooperative-matrix matmul's SPIR-V declares CooperativeMatrixNV and VulkanMemoryModel.
+    VkPhysicalDeviceCooperativeMatrixFeaturesNV cm{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_COOPERATIVE_MATRIX_FEATURES_NV};
+    VkPhysicalDeviceVulkanMemoryModelFeatures mm{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_MEMORY_MODEL_FEATURES};
+    if (info_.coop_matmul_f16) {
+      cm.cooperativeMatrix = VK_TRUE;
+      mm.vulkanMemoryModel = VK_TRUE;
+      cm.pNext = &mm;
+      mm.pNext = s16.pNext;
+      s16.pNext = &cm;
+      exts.push_back(VK_NV_COOPERATIVE_MATRIX_EXTENSION_NAME);
+      if (info_.api_version < VK_API_VERSION_1_2) exts.push_back(VK_KHR_VULKAN_MEMORY_MODEL_EXTENSION_NAME);
     }
     VkPhysicalDeviceFeatures2 f2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2};
     f2.pNext = &s16;

@@ -21,6 +21,11 @@ struct DeviceInfo {
   bool storage_16bit = false;    // storageBuffer16BitAccess
   bool shader_float16 = false;   // shaderFloat16
   bool cooperative_matrix = false;  // VK_KHR_cooperative_matrix advertised
+  // VK_NV_cooperative_matrix usable by kernels/matmul_coop.comp: fp16 A and B with fp32 C at
+  // 16×16×16 and subgroup scope, a subgroup of 32, and the Vulkan memory model. (Debian's
+  // Vulkan headers 1.3.239 and glslang 12 predate the KHR extension, so the NV form is the one
+  // we can compile; NVIDIA drivers offer both.)
+  bool coop_matmul_f16 = false;
   uint32_t subgroup_size = 0;
   uint32_t max_shared_memory = 0;   // maxComputeSharedMemorySize, bytes
   uint32_t max_workgroup_invocations = 0;

@@ -24,9 +24,10 @@ void list_devices(std::optional<uint32_t> want) {
     std::printf("      driver: %s, Vulkan %u.%u.%u\n", d.driver.empty() ? "?" : d.driver.c_str(),
                 VK_API_VERSION_MAJOR(d.api_version), VK_API_VERSION_MINOR(d.api_version),
                 VK_API_VERSION_PATCH(d.api_version));
-    std::printf("      16-bit storage: %s, shaderFloat16: %s, cooperative matrix: %s\n",
+    std::printf("      16-bit storage: %s, shaderFloat16: %s, cooperative matrix: KHR %s, NV fp16 matmul %s\n",
                 d.storage_16bit ? "yes" : "no", d.shader_float16 ? "yes" : "no",
-                d.cooperative_matrix ? "yes" : "no");
+                d.cooperative_matrix ? "advertised" : "no",
+                d.coop_matmul_f16 ? "used" : "no");
     std::printf("      subgroup size: %u, max shared memory: %u bytes, max workgroup: %u\n",
                 d.subgroup_size, d.max_shared_memory, d.max_workgroup_invocations);
     std::printf("      device-local heaps: %s, other heaps: %s, max storage buffer: %s\n",

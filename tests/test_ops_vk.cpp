@@ -28,7 +28,7 @@ struct MatmulCase {
 };
 
 std::string name(const MatmulCase& c) {
-  static const char* kernels[] = {"", "_generic", "_lanes", "_tiled"};
+  static const char* kernels[] = {"", "_generic", "_lanes", "_tiled", "_coop"};
   return std::to_string(c.M) + "x" + std::to_string(c.N) + "x" + std::to_string(c.K) +
          (c.bias ? "_b" : "") + (c.gelu ? "_gelu" : "") + (c.residual ? "_res" : "") +
          (c.f16 ? "_f16" : "") + kernels[static_cast<int>(c.kernel)] +
@@ -87,6 +87,9 @@ TEST_P(MatmulVk, MatchesReference) {
   ops::linear(h.gpu, l);
   h.rec.submit();
   auto got = h.download(l.y, ref.size());
+  // The matrix-unit kernel rounds X to fp16 (relative 2^-11) on the way in: at most
+  // 2^-11·Σ|x·w| more per output.
+  const bool x_f16 = ops::matmul_family(h.gpu.ctx.info(), c.kernel, c.f16) == ops::MatmulKernel::Coop;
 
   double worst = 0;
   size_t bad = 0;
@@ -96,6 +99,7 @@ TEST_P(MatmulVk, MatchesReference) {
       for (int k = 0; k < c.K; ++k) s += std::abs(double(X[size_t(m) * c.K + k]) * W[size_t(n) * c.K + k]);
       size_t i = size_t(m) * c.N + n;
       double tol = 4 * std::sqrt(double(c.K)) * kU * s + 4 * kU * std::abs(ref[i]) + 1e-30;
+      if (x_f16) tol += std::ldexp(s, -11);
       if (c.gelu) tol = tol * 1.5 + 2.4e-7 * std::abs(ref[i]);
       double err = std::abs(double(got[i]) - ref[i]);
       if (!(err <= tol)) ++bad;
@@ -133,6 +137,7 @@ INSTANTIATE_TEST_SUITE_P(
 constexpr auto kGeneric = ops::MatmulKernel::Generic;
 constexpr auto kLanes = ops::MatmulKernel::Lanes;
 constexpr auto kTiled = ops::MatmulKernel::Tiled;
+constexpr auto kCoop = ops::MatmulKernel::Coop;  // the tiled kernel where the device lacks matrix units
 INSTANTIATE_TEST_SUITE_P(
     Kernels, MatmulVk,
     testing::Values(MatmulCase{192, 1280, 1280, true, false, true, false, kLanes},
@@ -154,8 +159,33 @@ INSTANTIATE_TEST_SUITE_P(
                     MatmulCase{70, 130, 17, false, false, true, false, kTiled},
                     MatmulCase{65, 64, 64, true, false, false, true, kTiled},
                     MatmulCase{5, 300, 17, true, false, false, true, kTiled},
-                    MatmulCase{8, 1024, 1024, true, true, false, true, kTiled}),
+                    MatmulCase{8, 1024, 1024, true, true, false, true, kTiled},
+                    MatmulCase{192, 5120, 1280, true, true, false, true, kCoop},
+                    MatmulCase{129, 65, 33, true, true, true, true, kCoop},
+                    MatmulCase{70, 130, 17, false, false, true, true, kCoop},
+                    MatmulCase{1, 3, 12, false, true, false, true, kCoop},
+                    MatmulCase{20, 40, 64, true, false, false, true, kCoop, 3, 67}),
     [](const auto& info) { return name(info.param); });
+
+// The matrix-unit kernel only where the probe found what it needs, and only for fp16 weights;
+// a device without it runs the tiled kernel in its place.
+TEST(MatmulFamily, ChosenPerDevice) {
+  using ops::MatmulKernel;
+  hvk::DeviceInfo gpu, coop, cpu;
+  gpu.type = coop.type = "discrete";
+  cpu.type = "cpu";
+  coop.coop_matmul_f16 = true;
+  EXPECT_EQ(ops::matmul_family(coop, MatmulKernel::Auto, true), MatmulKernel::Coop);
+  EXPECT_EQ(ops::matmul_family(coop, MatmulKernel::Auto, false), MatmulKernel::Tiled);
+  EXPECT_EQ(ops::matmul_family(gpu, MatmulKernel::Auto, true), MatmulKernel::Tiled);
+  EXPECT_EQ(ops::matmul_family(gpu, MatmulKernel::Coop, true), MatmulKernel::Tiled);
+  EXPECT_EQ(ops::matmul_family(cpu, MatmulKernel::Auto, true), MatmulKernel::Lanes);
+  EXPECT_EQ(ops::matmul_family(cpu, MatmulKernel::Coop, true), MatmulKernel::Tiled);
+  EXPECT_EQ(ops::matmul_family(coop, MatmulKernel::Generic, true), MatmulKernel::Generic);
+  // Lavapipe offers no cooperative matrices; the probe must say so rather than guess.
+  VkHarness h;
+  if (h.gpu.ctx.info().type == "cpu") EXPECT_FALSE(h.gpu.ctx.info().coop_matmul_f16);
+}
 
 struct AttnCase {
   int batch, heads, Lq, Lk, dh;

@@ -22,9 +22,8 @@ bool lanes_fit(const Linear& a, uint32_t ldx) {
 }
 
 Plan plan(const Gpu& g, const Linear& a, uint32_t ldx) {
-  MatmulKernel k = a.kernel;
-  if (k == MatmulKernel::Auto)
-    k = g.ctx.info().type == "cpu" ? MatmulKernel::Lanes : MatmulKernel::Tiled;
+  const MatmulKernel k = matmul_family(g.ctx.info(), a.kernel, a.w_f16);
+  if (k == MatmulKernel::Coop) return {"matmul_coop", 128, 1, 0, 0, 64, 64};
   if (k == MatmulKernel::Lanes && lanes_fit(a, ldx)) {
     // Lavapipe pays per element loaded into a lane, so the register block is as large as pays
     // (measured on the ViT shapes: 4×4 12 %, 8×8 19 %, 16×16 29 %, 24×16 and 32×16 fall
@@ -45,6 +44,18 @@ Plan plan(const Gpu& g, const Linear& a, uint32_t ldx) {
   return {a.w_f16 ? "matmul_f16w" : "matmul", lx, ly, tm, tn, lx * tn, ly * tm};
 }
 }  // namespace
+
+MatmulKernel matmul_family(const hvk::DeviceInfo& d, MatmulKernel requested, bool w_f16) {
+  const bool coop = w_f16 && d.coop_matmul_f16;
+  switch (requested) {
+    case MatmulKernel::Auto:
+      return coop ? MatmulKernel::Coop : d.type == "cpu" ? MatmulKernel::Lanes : MatmulKernel::Tiled;
+    case MatmulKernel::Coop:
+      return coop ? MatmulKernel::Coop : MatmulKernel::Tiled;
+    default:
+      return requested;
+  }
+}
 
 void linear(Gpu& g, const Linear& a, const char* label) {
   if (a.M <= 0 || a.N <= 0 || a.K <= 0) throw std::invalid_argument("linear: empty shape");

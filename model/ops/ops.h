@@ -33,8 +33,14 @@ class Gpu {
 
 // Which matmul kernel records a Linear. Auto picks per device and shape (model/ops/matmul.cpp);
 // the others force one, so tests can run every kernel on whatever device they have. A forced
-// kernel that cannot handle the call (alignment, subgroup size) falls back to Generic.
-enum class MatmulKernel { Auto, Generic, Lanes, Tiled };
+// kernel that cannot handle the call (alignment, subgroup size) falls back to Generic; Coop
+// (matrix units, fp16 weights) falls back to Tiled where the device cannot run it.
+enum class MatmulKernel { Auto, Generic, Lanes, Tiled, Coop };
+
+// The family a request resolves to on a device, before the per-call alignment fallbacks:
+// Auto is Coop for fp16 weights where DeviceInfo::coop_matmul_f16, Lanes on CPU devices, else
+// Tiled.
+MatmulKernel matmul_family(const hvk::DeviceInfo& d, MatmulKernel requested, bool w_f16);
 
 struct Linear {
   Slice x; uint32_t x_off = 0, ldx = 0;  // ldx 0: K
