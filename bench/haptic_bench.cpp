@@ -27,6 +27,7 @@ int main(int argc, char** argv) {
     else if (a == "--images") o.images = std::stoi(need(i));
     else if (a == "--model") o.model = need(i);
     else if (a == "--e2e-windows") o.e2e_windows = std::stoi(need(i));
+    else if (a == "--linearity-windows") o.linearity_windows = std::stoi(need(i));
     else if (a == "--skip-kernels") o.kernels = false;
     else if (a == "--skip-e2e") o.e2e = false;
     else if (a == "--skip-cpu-e2e") o.cpu_e2e = false;
@@ -39,8 +40,9 @@ int main(int argc, char** argv) {
     else if (a == "--help" || a == "-h") {
       std::printf(
           "usage: haptic_bench [--quick] [--json FILE] [--repeats N] [--filter OP] [--images N]\n"
-          "  [--model released|small] [--e2e-windows N] [--skip-kernels] [--skip-e2e]\n"
-          "  [--skip-cpu-e2e] [--skip-vulkan-e2e] [--vulkan-e2e-on-cpu-device] [--skip-torch]\n"
+          "  [--model released|small] [--e2e-windows N] [--linearity-windows N] [--skip-kernels]\n"
+          "  [--skip-e2e]"
+          " [--skip-cpu-e2e] [--skip-vulkan-e2e] [--vulkan-e2e-on-cpu-device] [--skip-torch]\n"
           "  [--python PATH] [--torch-script PATH] [--device N]\n"
           "Kernels at the released model's shapes and the model end to end, Vulkan vs the CPU\n"
           "path vs PyTorch, in one run (see `haptic bench --help`).\n");

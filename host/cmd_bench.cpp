@@ -28,6 +28,9 @@ const Command kBench("bench", [](CLI::App& app) {
       ->check(CLI::IsMember({"released", "small"}));
   c->add_option("--e2e-windows", o->e2e_windows, "windows in the sequence after the first")
       ->check(CLI::NonNegativeNumber);
+  c->add_option("--linearity-windows", o->linearity_windows,
+                "time N windows against 8 N windows on each backend (0: skip)")
+      ->check(CLI::NonNegativeNumber);
   c->add_flag("--skip-kernels", *skip_kernels, "no kernel benchmarks");
   c->add_flag("--skip-e2e", *skip_e2e, "no end-to-end runs");
   c->add_flag("--skip-cpu-e2e", *skip_cpu, "no end-to-end run on the CPU path");

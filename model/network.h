@@ -31,8 +31,12 @@ class Network {
   virtual NetOutputs run(const WindowInput& in, bool want_features) = 0;
   // "cpu (Eigen, 2 threads)" or the Vulkan device's name.
   virtual std::string device_name() const = 0;
-  // Device memory held (weights + activations), bytes; 0 on the CPU.
-  virtual uint64_t device_bytes() const { return 0; }
+  // Device memory, bytes (all 0 on the CPU): in use by the weights and by the last window's
+  // activations and scratch, and held in arena blocks (in use plus each block's unused tail).
+  struct DeviceMemory {
+    uint64_t weights = 0, activations = 0, reserved = 0;
+  };
+  virtual DeviceMemory device_memory() const { return {}; }
 };
 
 // With a hand model, every window also runs MANO on its outputs (pred_vertices,

@@ -7,7 +7,9 @@ namespace haptic {
 NetworkVk::NetworkVk(const Weights& w, const NetworkOptions& o, const ManoModel* mano) : c_(w.config) {
   dev_ = std::make_unique<ops::Device>(o.device);
   dev_->rec().set_profiling(o.profile);
-  weights_ = std::make_unique<hvk::Arena>(dev_->ctx());
+  // Smaller blocks than the default: the weights never change, and the last block's unused
+  // tail is what they hold beyond their size.
+  weights_ = std::make_unique<hvk::Arena>(dev_->ctx(), VkDeviceSize{64} << 20);
   acts_ = std::make_unique<hvk::Arena>(dev_->ctx());
   VkWeightLoader load(w, *dev_, *weights_, o.f16_weights);
   vit_ = std::make_unique<VitVk>(c_, load);
@@ -27,8 +29,9 @@ NetworkVk::NetworkVk(const Weights& w, const NetworkOptions& o, const ManoModel*
 
 std::string NetworkVk::device_name() const { return dev_->ctx().info().name; }
 
-uint64_t NetworkVk::device_bytes() const {
-  return weights_->bytes_reserved() + acts_->bytes_reserved() + dev_->arena().bytes_reserved();
+Network::DeviceMemory NetworkVk::device_memory() const {
+  return {weights_->bytes_used(), acts_->bytes_used() + dev_->arena().bytes_used(),
+          weights_->bytes_reserved() + acts_->bytes_reserved() + dev_->arena().bytes_reserved()};
 }
 
 const std::vector<hvk::DispatchTiming>& NetworkVk::last_timings() const { return dev_->rec().timings(); }

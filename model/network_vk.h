@@ -17,7 +17,7 @@ class NetworkVk : public Network {
   const ModelConfig& config() const override { return c_; }
   NetOutputs run(const WindowInput& in, bool want_features) override;
   std::string device_name() const override;
-  uint64_t device_bytes() const override;
+  DeviceMemory device_memory() const override;
   const std::vector<hvk::DispatchTiming>& last_timings() const;
 
  private:

@@ -23,6 +23,9 @@ struct Options {
   bool cpu_e2e = true, vulkan_e2e = true, torch = true;
   bool vulkan_e2e_on_cpu_device = false;  // the released model on lavapipe takes many minutes
   int e2e_windows = 2;        // windows in the sequence, after the single cold window
+  // Cost linear in frames: N windows (8·N frames) against 8·N windows, warm, on each backend
+  // (the small model on CPUs, where the released one would take most of an hour); 0 skips.
+  int linearity_windows = 8;
   int images = 4;             // backbone images per kernel matmul (16: one window of 8 frames)
   std::string model = "released";  // or "small": a narrow model with the same structure
   std::string python = "/usr/bin/python3";

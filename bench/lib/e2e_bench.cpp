@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <map>
@@ -142,21 +143,25 @@ struct E2e {
   std::string model_name;
 
   void report(const std::string& device, const char* backend, const char* weights, int frames,
-              double s, double rss, double wmb, double dev_mb) {
+              double s, double rss, double wmb, const Network::DeviceMemory& dm) {
     const double fps = frames / s;
+    const double dev_mb = mb(double(dm.weights + dm.activations));
     nlohmann::json j = {{"kind", "e2e"}, {"device", device}, {"backend", backend},
                         {"weights", weights}, {"frames", frames}, {"fps", fps},
                         {"torch_fps", nullptr}, {"peak_rss_mb", rss},
-                        {"device_mem_mb", dev_mb}, {"weights_mb", wmb}, {"model", model_name},
-                        {"seconds", s}, {"threads", omp_get_max_threads()}};
+                        {"device_mem_mb", dev_mb}, {"device_weights_mb", mb(double(dm.weights))},
+                        {"device_reserved_mb", mb(double(dm.reserved))}, {"weights_mb", wmb},
+                        {"model", model_name}, {"seconds", s}, {"threads", omp_get_max_threads()}};
     std::string vs = "";
     if (auto it = torch.find(frames); it != torch.end()) {
       j["torch_fps"] = it->second;
       j["vs_torch"] = fps / it->second;
       vs = "  " + std::to_string(fps / it->second).substr(0, 5) + "x torch";
     }
-    std::printf("  %-7s %-4s %4d frames %9.2f s %8.3f frames/s  peak RSS %7.0f MB  device %7.0f MB%s\n",
-                backend, weights, frames, s, fps, rss, dev_mb, vs.c_str());
+    std::printf("  %-7s %-4s %4d frames %9.2f s %8.3f frames/s  peak RSS %7.0f MB  device %7.0f MB "
+                "(weights %.0f, held %.0f)%s\n",
+                backend, weights, frames, s, fps, rss, dev_mb, mb(double(dm.weights)),
+                mb(double(dm.reserved)), vs.c_str());
     std::fflush(stdout);
     out.line(j);
   }
@@ -180,11 +185,42 @@ struct E2e {
                 f16 ? "f16" : "f32", wmb, reset ? "" : " [peak RSS includes building the weights]");
     std::fflush(stdout);
     const Timing t = time_windows(*net, in, o.e2e_windows);
-    const double rss = peak_rss_mb(), dev = mb(double(net->device_bytes()));
+    const double rss = peak_rss_mb();
+    const Network::DeviceMemory dev = net->device_memory();
     const char* wt = f16 ? "f16" : "f32";
     report(net->device_name(), backend_name(b), wt, kFrames, t.first_s, rss, wmb, dev);
     if (o.e2e_windows > 0)
       report(net->device_name(), backend_name(b), wt, kFrames * o.e2e_windows, t.seq_s, rss, wmb, dev);
+  }
+
+  // Windows are independent, so 8·N windows should cost 8× N windows; a cost that grows with
+  // the sequence (arenas, caches, timings kept per dispatch) shows up as a ratio above 1.
+  void linearity(Backend b, bool cpu_like) {
+    const int n = o.linearity_windows;
+    if (n <= 0) return;
+    const std::string model = cpu_like ? "small" : model_name;
+    const ModelConfig lc = bench_config(model);
+    NetworkOptions no;
+    no.backend = b;
+    no.device = o.device;
+    no.f16_weights = b == Backend::Vulkan;
+    std::unique_ptr<Network> net = make_network(random_weights(lc, 1), no);
+    const WindowInput in = window_input(lc, 3);
+    net->run(in, false);  // pipelines, arenas and caches warm
+    auto time = [&](int windows) {
+      const auto t0 = std::chrono::steady_clock::now();
+      for (int i = 0; i < windows; ++i) net->run(in, false);
+      return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    };
+    const double short_s = time(n), long_s = time(8 * n);
+    const double ratio = long_s / (8 * short_s);
+    std::printf("  linearity %-7s %s model: %d frames %.2f s, %d frames %.2f s = %.3f x 8 x the shorter%s\n",
+                backend_name(b), model.c_str(), n * kFrames, short_s, 8 * n * kFrames, long_s, ratio,
+                std::abs(ratio - 1) <= 0.1 ? " (within 10 %)" : " (outside 10 %)");
+    std::fflush(stdout);
+    out.line({{"kind", "linearity"}, {"device", net->device_name()}, {"backend", backend_name(b)},
+              {"model", model}, {"frames_short", n * kFrames}, {"seconds_short", short_s},
+              {"frames_long", 8 * n * kFrames}, {"seconds_long", long_s}, {"ratio", ratio}});
   }
 };
 
@@ -197,6 +233,7 @@ void run_e2e(const Options& o, Sink& out) {
               e.c.dec.depth, e.c.dec.dim, kFrames, o.e2e_windows);
   if (o.torch) e.torch = run_torch(o, e.c, omp_get_max_threads());
   if (o.cpu_e2e) e.backend(Backend::Cpu, false);
+  if (o.cpu_e2e) e.linearity(Backend::Cpu, true);
   if (!o.vulkan_e2e) return;
   const auto devs = hvk::Context::list_devices();
   const uint32_t chosen = hvk::Context::choose_device(devs, o.device);
@@ -204,6 +241,7 @@ void run_e2e(const Options& o, Sink& out) {
   if (it == devs.end()) throw std::runtime_error("no Vulkan device " + std::to_string(chosen));
   const auto& info = *it;
   const bool cpu_device = info.type == "cpu";
+  e.linearity(Backend::Vulkan, cpu_device);
   if (cpu_device && e.model_name == "released" && !o.vulkan_e2e_on_cpu_device) {
     std::printf("vulkan end to end skipped: %s is a CPU device, where a released-size window "
                 "takes many minutes (--vulkan-e2e-on-cpu-device runs it)\n", info.name.c_str());
