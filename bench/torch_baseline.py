@@ -4,7 +4,10 @@ weights, the same thread count, frames per second for one window and for a seque
 
 Uses tests/py/torch_ref.py, the project's own SPEC-based PyTorch model (official key names).
 Set up as well as PyTorch allows on a CPU: torch.set_num_threads(threads), inference mode,
-OMP_WAIT_POLICY=PASSIVE (set by the caller before the interpreter starts: OpenMP reads it once).
+OMP_WAIT_POLICY=PASSIVE, and glibc malloc kept from returning freed activations to the kernel
+and backed by huge pages (GLIBC_TUNABLES glibc.malloc.hugetlb=1, mmap_threshold and
+trim_threshold 4 GiB), which doubles its speed on this machine; the caller sets both before the
+interpreter starts, as OpenMP and glibc read them once.
 Prints one JSON object per line:
   {"kind": "torch", "frames": F, "windows": W, "seconds": s, "fps": F/s, "peak_rss_mb": ...}
 """

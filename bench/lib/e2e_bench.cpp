@@ -107,7 +107,13 @@ std::map<int, double> run_torch(const Options& o, const ModelConfig& c, int thre
   nlohmann::json cj = c;
   std::string cfg = cj.dump();
   // The JSON goes in single quotes; it holds none.
-  const std::string cmd = "OMP_WAIT_POLICY=PASSIVE '" + o.python + "' '" + script + "' --config '" +
+  // PyTorch frees its large activations back to the kernel after every op, and a first touch
+  // of a fresh 4 KiB page costs ~10 µs here: with glibc's default malloc, half of its time
+  // went to page faults (an MLP at ViT-H shapes: 151 GFLOP/s, 313 with these tunables). Its
+  // best set-up keeps freed memory in the heap and backs it with huge pages.
+  const std::string cmd = "OMP_WAIT_POLICY=PASSIVE GLIBC_TUNABLES=glibc.malloc.hugetlb=1:"
+                          "glibc.malloc.mmap_threshold=4294967296:glibc.malloc.trim_threshold=4294967296 '" +
+                          o.python + "' '" + script + "' --config '" +
                           cfg + "' --threads " + std::to_string(threads) + " --windows " +
                           std::to_string(o.e2e_windows) + " --frames " + std::to_string(kFrames);
   std::printf("torch baseline: %s %s --threads %d --windows %d\n", o.python.c_str(), script.c_str(),

@@ -38,7 +38,7 @@ class DecoderRef {
   // stacked: block d's keys then values are rows d*2*inner ..; the context is the same for
   // all blocks, so one product per window gives every block its keys and values.
   struct StackedKv {
-    std::vector<float> w;  // (depth*2*inner, context)
+    FloatBuffer w;  // (depth*2*inner, context)
   };
   struct FeedForward {
     Norm norm;
@@ -65,7 +65,7 @@ class DecoderRef {
   std::vector<float> pe_;        // (pos_table_len, D) frame encoding from the checkpoint
   std::vector<Block> blocks_;
   StackedKv ca_kv_, global_kv_;
-  mutable std::vector<float> kv_crop_, kv_full_;  // kept between windows (first touch is slow)
+  mutable FloatBuffer kv_crop_, kv_full_;  // kept between windows (first touch is slow)
 };
 
 }  // namespace haptic::ref

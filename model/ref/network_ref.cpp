@@ -54,7 +54,7 @@ NetOutputs RefNetwork::run(const WindowInput& in, bool want_features, const Tap*
       (*t)(name + "_crop", data, count / 2);
       (*t)(name + "_full", data + count / 2, count / 2);
     };
-  const std::vector<float>& tokens = vit_.run(images_.data(), 2 * N, t ? &split : nullptr);
+  const FloatBuffer& tokens = vit_.run(images_.data(), 2 * N, t ? &split : nullptr);
   const float* crop = tokens.data();
   const float* full = tokens.data() + size_t(N) * L * C;
 

@@ -30,7 +30,7 @@ class RefNetwork {
   HeadsRef heads_;
   // Kept between windows: a fresh page costs more than the arithmetic on it. Windows on one
   // network run one at a time.
-  mutable std::vector<float> images_;
+  mutable FloatBuffer images_;
   mutable std::mutex mu_;
 };
 

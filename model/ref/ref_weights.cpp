@@ -29,7 +29,8 @@ Linear take_linear(const Weights& w, const std::string& prefix, int out, int in,
   Linear l;
   l.out = out;
   l.in = in;
-  l.w = take(w, prefix + ".weight", {out, in});
+  const std::vector<float> v = take(w, prefix + ".weight", {out, in});
+  l.w.assign(v.begin(), v.end());
   if (bias) l.b = take(w, prefix + ".bias", {out});
   return l;
 }

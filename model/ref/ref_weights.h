@@ -1,6 +1,7 @@
 #pragma once
 // Weights of the CPU path, converted to float32 once when a network is prepared.
 #include "model/io/weights.h"
+#include "model/ref/huge_pages.h"
 
 #include <cstdint>
 #include <string>
@@ -9,7 +10,7 @@
 namespace haptic::ref {
 
 struct Linear {
-  std::vector<float> w;  // (out, in), as PyTorch stores it
+  FloatBuffer w;  // (out, in), as PyTorch stores it
   std::vector<float> b;  // (out) or empty
   int out = 0, in = 0;
   const float* bias() const { return b.empty() ? nullptr : b.data(); }

@@ -29,10 +29,10 @@ VitRef::VitRef(const Weights& w) : c_(w.config.vit), image_w_(w.config.image_siz
   last_norm_ = take_norm(w, "backbone.last_norm", C);
 }
 
-const std::vector<float>& VitRef::run(const float* images, int n, const Tap* t) const {
+const FloatBuffer& VitRef::run(const float* images, int n, const Tap* t) const {
   const int C = c_.embed_dim, L = c_.tokens(), H = c_.num_heads, dh = c_.head_dim();
   const int M = n * L;
-  auto sized = [](std::vector<float>& v, size_t count) -> std::vector<float>& {
+  auto sized = [](FloatBuffer& v, size_t count) -> FloatBuffer& {
     if (v.size() < count) v.resize(count);
     return v;
   };

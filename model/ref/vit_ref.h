@@ -19,7 +19,7 @@ class VitRef {
   // Returns the final-norm tokens (n, tokens, C), row-major token index r*gw + c, held in the
   // backbone's workspace: valid until the next call, and calls must not overlap.
   // Taps `patch_embed` and `block0` over all n images.
-  const std::vector<float>& run(const float* images, int n, const Tap* t = nullptr) const;
+  const FloatBuffer& run(const float* images, int n, const Tap* t = nullptr) const;
 
  private:
   struct Block {
@@ -35,7 +35,7 @@ class VitRef {
   // Activations, kept between windows: a fresh page costs ~10 µs on first touch, more than
   // the arithmetic on it.
   struct Work {
-    std::vector<float> x, h, qkv, att, mlp;
+    FloatBuffer x, h, qkv, att, mlp;
   };
   mutable Work ws_;
 };
