@@ -143,6 +143,16 @@ TEST(Npy, EmptyArraysWithHugeOtherDimsAreRefused) {
   EXPECT_EQ(a.numel(), 0);
 }
 
+// Integers read from a float array (indices some files store as float64) must be whole numbers
+// in range; NaN into int64 was undefined behaviour (mano fuzzer finding).
+TEST(Array, FloatToIntegerNeedsWholeNumbers) {
+  EXPECT_EQ(Array::f64({3}, {3.0, -1.0, 4294967295.0}).to_i64(), (std::vector<int64_t>{3, -1, 4294967295}));
+  for (double bad : {std::nan(""), 2.5, 1e19, -1e300, HUGE_VAL})
+    EXPECT_NE(error_of([&] { (void)Array::f64({1}, {bad}).to_i64(); }).find("where a whole number is expected"),
+              std::string::npos) << bad;
+  EXPECT_EQ(Array::f64({1}, {std::nan("")}).to_f32().size(), 1u);  // floats stay floats
+}
+
 TEST(Npy, BadHeadersAreClearErrors) {
   auto good = write_npy_bytes(Array::f32({2, 2}, {1, 2, 3, 4}));
   auto with_header = [&](std::string h) {

@@ -42,7 +42,12 @@ TrackResult read_track_npz(const std::string& path) {
   t.joints = f32(joints);
   t.vertices = f32(verts);
   t.keypoints_2d = f32(require(m, "keypoints_2d", {T, t.K, 2}, path));
-  t.faces = require(m, "faces", {-1, 3}, path).to_i64();
+  try {
+    t.faces = require(m, "faces", {-1, 3}, path).to_i64();
+  } catch (const InputError& e) {
+    if (std::string(e.what()).rfind(path, 0) == 0) throw;  // already names the file
+    throw InputError(path + ": 'faces' holds " + e.what());
+  }
   const std::vector<float> k = f32(require(m, "intrinsics", {4}, path));
   t.intr = {k[0], k[1], k[2], k[3]};
   if (!(t.intr.fx > 0))

@@ -3,6 +3,8 @@
 #include <bit>
 #include <cmath>
 #include <cstring>
+#include <limits>
+#include <type_traits>
 
 namespace haptic {
 
@@ -107,6 +109,20 @@ uint16_t float_to_half(float f) {
 float bf16_to_float(uint16_t h) { return std::bit_cast<float>(static_cast<uint32_t>(h) << 16); }
 
 namespace {
+// A float converted to an integer type must be a whole number in its range (an index stored as
+// float64, as some MANO files do): anything else is undefined behaviour in C++, and a wrong
+// index in the file (fuzzer finding: NaN into int64).
+template <class Out>
+Out from_float(double x, DType t) {
+  if constexpr (std::is_integral_v<Out>) {
+    constexpr double lo = double(std::numeric_limits<Out>::min()), hi = -lo;  // 2^63 for int64
+    if (!(x >= lo && x < hi) || x != std::trunc(x))
+      throw InputError(std::string("a ") + dtype_name(t) + " value " + std::to_string(x) +
+                       " where a whole number is expected");
+  }
+  return static_cast<Out>(x);
+}
+
 template <class Out>
 std::vector<Out> convert(const Array& a) {
   const int64_t n = a.numel();
@@ -117,10 +133,10 @@ std::vector<Out> convert(const Array& a) {
   for (int64_t i = 0; i < n; ++i) {
     Out v{};
     switch (a.dtype) {
-      case DType::F32: v = static_cast<Out>(a.data<float>()[i]); break;
-      case DType::F64: v = static_cast<Out>(a.data<double>()[i]); break;
-      case DType::F16: v = static_cast<Out>(half_to_float(a.data<uint16_t>()[i])); break;
-      case DType::BF16: v = static_cast<Out>(bf16_to_float(a.data<uint16_t>()[i])); break;
+      case DType::F32: v = from_float<Out>(a.data<float>()[i], a.dtype); break;
+      case DType::F64: v = from_float<Out>(a.data<double>()[i], a.dtype); break;
+      case DType::F16: v = from_float<Out>(half_to_float(a.data<uint16_t>()[i]), a.dtype); break;
+      case DType::BF16: v = from_float<Out>(bf16_to_float(a.data<uint16_t>()[i]), a.dtype); break;
       case DType::I64: v = static_cast<Out>(a.data<int64_t>()[i]); break;
       case DType::I32: v = static_cast<Out>(a.data<int32_t>()[i]); break;
       case DType::U32: v = static_cast<Out>(a.data<uint32_t>()[i]); break;

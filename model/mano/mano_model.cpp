@@ -16,7 +16,12 @@ namespace {
 std::string err_prefix(const ManoModel& m) { return m.source.empty() ? "MANO model" : m.source; }
 
 std::vector<int32_t> to_i32(const Array& a, const std::string& where, const std::string& key) {
-  std::vector<int64_t> v = a.to_i64();
+  std::vector<int64_t> v;
+  try {
+    v = a.to_i64();
+  } catch (const InputError& e) {
+    throw InputError(where + ": '" + key + "' holds " + e.what());
+  }
   std::vector<int32_t> r(v.size());
   for (size_t i = 0; i < v.size(); ++i) {
     // The official pickle's kintree_table keeps the root's parent as uint32 -1.
