@@ -16,6 +16,7 @@
 #include <fstream>
 #include <map>
 #include <memory>
+#include <numeric>
 #include <random>
 #include <sstream>
 
@@ -214,19 +215,30 @@ struct E2e {
     const WindowInput in = window_input(lc, 3);
     net->run(in, false);  // pipelines, arenas and caches warm
     auto time = [&](int windows) {
-      const auto t0 = std::chrono::steady_clock::now();
-      for (int i = 0; i < windows; ++i) net->run(in, false);
-      return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      std::vector<double> each;
+      for (int i = 0; i < windows; ++i) {
+        const auto t0 = std::chrono::steady_clock::now();
+        net->run(in, false);
+        each.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+      }
+      return each;
     };
-    const double short_s = time(n), long_s = time(8 * n);
+    auto sum = [](auto b, auto e) { return std::accumulate(b, e, 0.0); };
+    const std::vector<double> s1 = time(n), s8 = time(8 * n);
+    const double short_s = sum(s1.begin(), s1.end()), long_s = sum(s8.begin(), s8.end());
     const double ratio = long_s / (8 * short_s);
-    std::printf("  linearity %-7s %s model: %d frames %.2f s, %d frames %.2f s = %.3f x 8 x the shorter%s\n",
+    // A cost that grows with the sequence makes its last windows slower than its first; a
+    // shared machine's noise does not trend.
+    const double first_s = sum(s8.begin(), s8.begin() + n), last_s = sum(s8.end() - n, s8.end());
+    std::printf("  linearity %-7s %s model: %d frames %.2f s, %d frames %.2f s = %.3f x 8 x the shorter%s; "
+                "its first and last %d windows %.2f s and %.2f s\n",
                 backend_name(b), model.c_str(), n * kFrames, short_s, 8 * n * kFrames, long_s, ratio,
-                std::abs(ratio - 1) <= 0.1 ? " (within 10 %)" : " (outside 10 %)");
+                std::abs(ratio - 1) <= 0.1 ? " (within 10 %)" : " (outside 10 %)", n, first_s, last_s);
     std::fflush(stdout);
     out.line({{"kind", "linearity"}, {"device", net->device_name()}, {"backend", backend_name(b)},
               {"model", model}, {"frames_short", n * kFrames}, {"seconds_short", short_s},
-              {"frames_long", 8 * n * kFrames}, {"seconds_long", long_s}, {"ratio", ratio}});
+              {"frames_long", 8 * n * kFrames}, {"seconds_long", long_s}, {"ratio", ratio},
+              {"long_first_windows_s", first_s}, {"long_last_windows_s", last_s}});
   }
 };
 

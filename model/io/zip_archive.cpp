@@ -4,6 +4,7 @@
 
 #include <zip.h>
 
+#include <ctime>
 #include <filesystem>
 #include <memory>
 
@@ -98,6 +99,11 @@ std::vector<uint8_t> ZipReader::read(int64_t index) const {
   return out;
 }
 
+namespace {
+// 2000-01-01 12:00 UTC: a valid DOS date in every time zone (libzip stores local time).
+constexpr time_t kMemberTime = 946728000;
+}  // namespace
+
 void write_zip(const std::string& path,
                const std::vector<std::pair<std::string, std::vector<uint8_t>>>& members,
                bool compress) {
@@ -121,6 +127,10 @@ void write_zip(const std::string& path,
     if (zip_set_file_compression(za, static_cast<zip_uint64_t>(idx),
                                  compress ? ZIP_CM_DEFLATE : ZIP_CM_STORE, 0) != 0)
       fail("cannot set compression of member '" + name + "'");
+    // One fixed member time, so the same arrays give the same file byte for byte (checksums,
+    // caches, the determinism test); the file's own time on disk stays the real one.
+    if (zip_file_set_mtime(za, static_cast<zip_uint64_t>(idx), kMemberTime, 0) != 0)
+      fail("cannot set the time of member '" + name + "'");
   }
   if (zip_close(za) != 0) fail("cannot write zip");
 }

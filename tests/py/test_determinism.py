@@ -1,7 +1,7 @@
 """Two runs of the same input on the same device give bit-identical outputs (issue 8): `haptic
-demo --frames 16 --no-videos` twice per backend, every array of every npz compared byte for
-byte (the zip members' timestamps may differ, the arrays may not). The CPU path runs its
-reductions under OpenMP; the Vulkan path on whatever device the loader picks."""
+demo --frames 16 --no-videos` twice per backend, every npz file compared byte for byte (zip
+members carry one fixed time) and, to say what differs where one does, every array in it. The
+CPU path runs its reductions under OpenMP; the Vulkan path on whatever device the loader picks."""
 import glob
 import os
 import subprocess
@@ -31,9 +31,21 @@ def run(backend, k, threads=None):
     return out
 
 
+def npz_files(folder):
+    return sorted(glob.glob(os.path.join(folder, "**", "*.npz"), recursive=True))
+
+
+def file_bytes(folder):
+    res = {}
+    for f in npz_files(folder):
+        with open(f, "rb") as fh:
+            res[os.path.relpath(f, folder)] = fh.read()
+    return res
+
+
 def arrays(folder):
     res = {}
-    for f in sorted(glob.glob(os.path.join(folder, "**", "*.npz"), recursive=True)):
+    for f in npz_files(folder):
         with np.load(f) as z:
             for k in z.files:
                 a = z[k]
@@ -43,7 +55,8 @@ def arrays(folder):
 
 failures = []
 for backend, variants in (("cpu", (None, None, 1)), ("vulkan", (None, None))):
-    runs = [arrays(run(backend, k, t)) for k, t in enumerate(variants)]
+    folders = [run(backend, k, t) for k, t in enumerate(variants)]
+    runs = [arrays(f) for f in folders]
     ref = runs[0]
     outputs = sorted({f for f, _ in ref if not f.startswith("inputs")})
     if not outputs:
@@ -62,6 +75,11 @@ for backend, variants in (("cpu", (None, None, 1)), ("vulkan", (None, None))):
             b = np.frombuffer(other[key][2], other[key][0]) if other[key][2] else np.zeros(0)
             worst = float(np.max(np.abs(a.astype(np.float64) - b.astype(np.float64)))) if a.size == b.size and a.size else "shape"
             failures.append(f"{label}: {key[0]}['{key[1]}'] differs (max |diff| {worst})")
+        if not informative and not diff:
+            a, b = file_bytes(folders[0]), file_bytes(folders[k])
+            differ = sorted(f for f in a if a[f] != b.get(f))
+            if differ or set(a) != set(b):
+                failures.append(f"{label}: same arrays but the npz files differ byte for byte: {differ[:6]}")
         print(f"{label}: {len(ref)} arrays in {len({f for f, _ in ref})} npz files, "
               f"{len(ref) - len(diff)} identical to run 0" + (f" (differing: {sorted(diff)[:6]})" if diff else ""))
 
