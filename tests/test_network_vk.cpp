@@ -141,3 +141,36 @@ TEST(NetworkVkF16, CloseToFloat32Model) {
 
 }  // namespace
 }  // namespace haptic::test
+
+namespace haptic::test {
+namespace {
+
+// What the bench reports as device memory: the bytes in use, not whole arena blocks. fp16
+// storage halves the matrices (norms and biases stay float32), and a window's activations
+// come on top of the weights, inside what the arenas hold.
+TEST(NetworkVkMemory, ReportsBytesInUse) {
+  const ModelConfig c = odd_config();
+  const Weights w = random_weights(c, 5);
+  double file_bytes = 0;
+  for (const auto& [k, a] : w.tensors) file_bytes += double(a.numel()) * 4;
+  NetworkOptions o;
+  o.backend = Backend::Vulkan;
+  auto full = make_network(w, o);
+  o.f16_weights = true;
+  auto half = make_network(w, o);
+  const WindowInput in = random_window(c, 1, 2, 9);
+  full->run(in, false);
+  const Network::DeviceMemory f = full->device_memory(), h = half->device_memory();
+  std::printf("  f32: weights %llu, activations %llu, held %llu bytes (file %.0f); f16 weights %llu\n",
+              (unsigned long long)f.weights, (unsigned long long)f.activations,
+              (unsigned long long)f.reserved, file_bytes, (unsigned long long)h.weights);
+  EXPECT_GT(double(f.weights), 0.5 * file_bytes);
+  EXPECT_LT(double(f.weights), 2.0 * file_bytes);
+  EXPECT_GT(f.activations, 0u);
+  EXPECT_GE(f.reserved, f.weights + f.activations);
+  EXPECT_LT(double(h.weights), 0.75 * double(f.weights));
+  EXPECT_GT(double(h.weights), 0.4 * double(f.weights));
+}
+
+}  // namespace
+}  // namespace haptic::test
