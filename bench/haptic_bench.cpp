@@ -36,6 +36,7 @@ int main(int argc, char** argv) {
     else if (a == "--skip-torch") o.torch = false;
     else if (a == "--python") o.python = need(i);
     else if (a == "--torch-script") o.torch_script = need(i);
+    else if (a == "--torch-device") o.torch_device = need(i);
     else if (a == "--device") o.device.device_index = uint32_t(std::stoul(need(i)));
     else if (a == "--help" || a == "-h") {
       std::printf(
@@ -43,7 +44,7 @@ int main(int argc, char** argv) {
           "  [--model released|small] [--e2e-windows N] [--linearity-windows N] [--skip-kernels]\n"
           "  [--skip-e2e]"
           " [--skip-cpu-e2e] [--skip-vulkan-e2e] [--vulkan-e2e-on-cpu-device] [--skip-torch]\n"
-          "  [--python PATH] [--torch-script PATH] [--device N]\n"
+          "  [--python PATH] [--torch-script PATH] [--torch-device cpu|cuda] [--device N]\n"
           "Kernels at the released model's shapes and the model end to end, Vulkan vs the CPU\n"
           "path vs PyTorch, in one run (see `haptic bench --help`).\n");
       return 0;

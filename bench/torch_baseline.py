@@ -45,21 +45,32 @@ def main():
     ap.add_argument("--windows", type=int, default=2, help="windows in the sequence")
     ap.add_argument("--frames", type=int, default=8, help="frames per window (T)")
     ap.add_argument("--clips", type=int, default=1, help="clips per window (B)")
+    ap.add_argument("--device", default="cpu", help="cpu, or cuda on a GPU machine")
+    ap.add_argument("--dtype", default="float32", choices=["float32", "float16", "bfloat16"],
+                    help="weights and activations (half types on a GPU)")
     a = ap.parse_args()
     torch.set_num_threads(a.threads)
     c = cfg_from_haptic(json.loads(a.config), a.clips, a.frames)
-    model = torch_ref.build(c, 0).eval()
-    img, orig = torch_ref.random_images(c, 1)
+    dtype = getattr(torch, a.dtype)
+    model = torch_ref.build(c, 0).eval().to(device=a.device, dtype=dtype)
+    img, orig = (x.to(device=a.device, dtype=dtype) for x in torch_ref.random_images(c, 1))
+    cuda = a.device.startswith("cuda")
+    if cuda:
+        torch.backends.cuda.matmul.allow_tf32 = False  # float32 means float32, as on the CPU
+        torch.backends.cudnn.allow_tf32 = False
 
     def window():
         with torch.inference_mode():
             torch_ref.forward(model, img, orig)
+        if cuda:
+            torch.cuda.synchronize()  # a window ends when its results exist
 
     def report(windows, seconds):
         frames = windows * a.clips * a.frames
         rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
         print(json.dumps({"kind": "torch", "frames": frames, "windows": windows,
                           "seconds": seconds, "fps": frames / seconds, "threads": a.threads,
+                          "device": a.device, "dtype": a.dtype,
                           "torch": torch.__version__, "peak_rss_mb": rss}), flush=True)
 
     t0 = time.perf_counter()

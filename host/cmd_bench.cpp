@@ -40,6 +40,8 @@ const Command kBench("bench", [](CLI::App& app) {
   c->add_flag("--skip-torch", *skip_torch, "no PyTorch baseline");
   c->add_option("--python", o->python, "interpreter with torch for the baseline");
   c->add_option("--torch-script", o->torch_script, "bench/torch_baseline.py to run");
+  c->add_option("--torch-device", o->torch_device, "where torch runs: cpu, or cuda (then fp16 and bf16 too)")
+      ->check(CLI::IsMember({"cpu", "cuda"}));
   c->add_option("--device", *dev, "Vulkan device index (default: best by type)");
   c->callback([=] {
     bench::Options r = *o;

@@ -30,6 +30,7 @@ struct Options {
   std::string model = "released";  // or "small": a narrow model with the same structure
   std::string python = "/usr/bin/python3";
   std::string torch_script;   // default: bench/torch_baseline.py of the source tree
+  std::string torch_device = "cpu";  // or "cuda": then float16 and bfloat16 baselines too
   hvk::ContextOptions device;
 };
 

@@ -100,8 +100,8 @@ Timing time_windows(Network& net, const WindowInput& in, int windows) {
   return t;
 }
 
-// frames -> fps from bench/torch_baseline.py
-std::map<int, double> run_torch(const Options& o, const ModelConfig& c, int threads) {
+// frames -> fps from bench/torch_baseline.py, on o.torch_device in `dtype`
+std::map<int, double> run_torch(const Options& o, const ModelConfig& c, int threads, const std::string& dtype) {
   std::map<int, double> fps;
   const std::string script =
       o.torch_script.empty() ? std::string(HAPTIC_SOURCE_DIR) + "/bench/torch_baseline.py" : o.torch_script;
@@ -116,9 +116,10 @@ std::map<int, double> run_torch(const Options& o, const ModelConfig& c, int thre
                           "glibc.malloc.mmap_threshold=4294967296:glibc.malloc.trim_threshold=4294967296 '" +
                           o.python + "' '" + script + "' --config '" +
                           cfg + "' --threads " + std::to_string(threads) + " --windows " +
-                          std::to_string(o.e2e_windows) + " --frames " + std::to_string(kFrames);
-  std::printf("torch baseline: %s %s --threads %d --windows %d\n", o.python.c_str(), script.c_str(),
-              threads, o.e2e_windows);
+                          std::to_string(o.e2e_windows) + " --frames " + std::to_string(kFrames) +
+                          " --device '" + o.torch_device + "' --dtype " + dtype;
+  std::printf("torch baseline: %s %s --threads %d --windows %d --device %s --dtype %s\n", o.python.c_str(),
+              script.c_str(), threads, o.e2e_windows, o.torch_device.c_str(), dtype.c_str());
   std::fflush(stdout);
   FILE* p = popen(cmd.c_str(), "r");
   if (!p) throw std::runtime_error("cannot start " + o.python);
@@ -128,8 +129,8 @@ std::map<int, double> run_torch(const Options& o, const ModelConfig& c, int thre
       const auto j = nlohmann::json::parse(buf);
       if (j.value("kind", "") == "torch") {
         fps[j.at("frames").get<int>()] = j.at("fps").get<double>();
-        std::printf("  torch %s: %d frames in %.2f s, %.3f frames/s, peak RSS %.0f MB\n",
-                    j.value("torch", "?").c_str(), j.at("frames").get<int>(),
+        std::printf("  torch %s %s %s: %d frames in %.2f s, %.3f frames/s, peak RSS %.0f MB\n",
+                    j.value("torch", "?").c_str(), o.torch_device.c_str(), dtype.c_str(), j.at("frames").get<int>(),
                     j.at("seconds").get<double>(), j.at("fps").get<double>(),
                     j.value("peak_rss_mb", 0.0));
       }
@@ -146,7 +147,7 @@ struct E2e {
   const Options& o;
   Sink& out;
   ModelConfig c;
-  std::map<int, double> torch;
+  std::map<std::string, std::map<int, double>> torch;  // dtype -> frames -> fps
   std::string model_name;
 
   void report(const std::string& device, const char* backend, const char* weights, int frames,
@@ -160,8 +161,13 @@ struct E2e {
                         {"device_reserved_mb", mb(double(dm.reserved))}, {"weights_mb", wmb},
                         {"model", model_name}, {"seconds", s}, {"threads", omp_get_max_threads()}};
     std::string vs = "";
-    if (auto it = torch.find(frames); it != torch.end()) {
+    // fp16 weights against torch in float16 where it ran (on a GPU), else against float32.
+    const std::string want = std::string(weights) == "f16" ? "float16" : "float32";
+    const std::string used = torch.count(want) ? want : "float32";
+    const auto& base = torch[used];
+    if (auto it = base.find(frames); it != base.end()) {
       j["torch_fps"] = it->second;
+      j["torch_dtype"] = used;
       j["vs_torch"] = fps / it->second;
       vs = "  " + std::to_string(fps / it->second).substr(0, 5) + "x torch";
     }
@@ -249,7 +255,11 @@ void run_e2e(const Options& o, Sink& out) {
   std::printf("\nend to end: %s model (ViT %d x %d, decoder %d x %d), windows of %d frames, "
               "1 cold window then %d\n", e.model_name.c_str(), e.c.vit.depth, e.c.vit.embed_dim,
               e.c.dec.depth, e.c.dec.dim, kFrames, o.e2e_windows);
-  if (o.torch) e.torch = run_torch(o, e.c, omp_get_max_threads());
+  // Half precision only where torch has it fast (CUDA); on a CPU the float32 run is the baseline.
+  if (o.torch)
+    for (const char* dt : {"float32", "float16", "bfloat16"})
+      if (std::string(dt) == "float32" || o.torch_device != "cpu")
+        e.torch[dt] = run_torch(o, e.c, omp_get_max_threads(), dt);
   if (o.cpu_e2e) e.backend(Backend::Cpu, false);
   if (o.cpu_e2e) e.linearity(Backend::Cpu, true);
   if (!o.vulkan_e2e) return;

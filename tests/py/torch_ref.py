@@ -219,7 +219,7 @@ class DecoderVid(nn.Module):
 
     def forward(self, crop, full, B, T):
         N = crop.shape[0]
-        token = torch.zeros(N, 1, 1, dtype=crop.dtype)
+        token = torch.zeros(N, 1, 1, dtype=crop.dtype, device=crop.device)
         x = self.to_token_embedding(token) + self.pos_embedding[:, :1]
         return self.transformer(x, crop, full, B, T)[:, 0]
 

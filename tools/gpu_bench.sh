@@ -1,0 +1,65 @@
+#!/usr/bin/env bash
+# Issue 7's GPU check as one prepared call for a lent NVIDIA machine (the `device` tool). That
+# machine has the driver, CUDA PyTorch and CMake, but no network and none of our Debian build
+# dependencies. So the bench is built here and travels with the libraries it needs, the Vulkan
+# loader among them.
+#
+#   tools/gpu_bench.sh pack [BUILD]   here, after building (default build folder: build). Fills
+#                                     .gpubench/ (kept out of git through .git/info/exclude).
+#   tools/gpu_bench.sh run            there, in one device call:
+#       run(command="tools/gpu_bench.sh run", carry=[".gpubench"], timeout_s=540)
+#
+# The run writes into $OUT: gpu.txt (nvidia-smi, the libraries taken from the pack), bench.txt and
+# bench.json. bench.json holds the kernel table and the released model end to end on the GPU,
+# fp32 and fp16 weights, with the CUDA PyTorch baseline in float32, float16 and bfloat16 from
+# the same run. HAPTIC_GPU_BENCH_ARGS adds arguments to the bench, e.g. --skip-kernels.
+set -euo pipefail
+here="$(cd "$(dirname "$0")/.." && pwd)"
+pack="$here/.gpubench"
+
+case "${1:-}" in
+pack)
+  build="${2:-$here/build}"
+  bin="$build/bench/haptic_bench"
+  [ -x "$bin" ] || { echo "gpu_bench: $bin not built (cmake --build $build --target haptic_bench)" >&2; exit 1; }
+  rm -rf "$pack" && mkdir -p "$pack/lib"
+  cp "$bin" "$pack/"
+  strip "$pack/haptic_bench" 2>/dev/null || true
+  # Every library but glibc's own and the C++ runtime, which the machine has in newer versions.
+  ldd "$bin" | awk '/=> \// {print $3}' | while read -r lib; do
+    case "$(basename "$lib")" in
+      libc.so.*|libm.so.*|libpthread.so.*|libdl.so.*|librt.so.*|ld-linux*|libstdc++.so.*|libgcc_s.so.*) ;;
+      *) cp -L "$lib" "$pack/lib/" ;;
+    esac
+  done
+  # volk opens the loader at run time, so ldd does not list it.
+  cp -L "$(ldconfig -p | awk '/libvulkan.so.1 .*x86-64/ {print $NF; exit}')" "$pack/lib/"
+  grep -qx '/.gpubench/' "$here/.git/info/exclude" 2>/dev/null || echo '/.gpubench/' >>"$here/.git/info/exclude"
+  du -sh "$pack"
+  ;;
+run)
+  [ -x "$pack/haptic_bench" ] || { echo "gpu_bench: no $pack/haptic_bench (run 'tools/gpu_bench.sh pack' here and carry .gpubench)" >&2; exit 1; }
+  out="${OUT:-$pack/out}"
+  mkdir -p "$out"
+  icd=/usr/local/nvidia/share/vulkan/icd.d/nvidia_icd.json
+  if [ -f "$icd" ] && ! ls /usr/share/vulkan/icd.d/nvidia* /etc/vulkan/icd.d/nvidia* >/dev/null 2>&1; then
+    export VK_DRIVER_FILES="$icd"
+  fi
+  # Our copies only where the machine lacks the library, so the torch child keeps its own.
+  rm -rf "$pack/ld" && mkdir -p "$pack/ld"
+  for lib in "$pack"/lib/*; do
+    ldconfig -p | grep -q "[[:space:]]$(basename "$lib") " || ln -sf "$lib" "$pack/ld/"
+  done
+  export LD_LIBRARY_PATH="$pack/ld${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
+  { nvidia-smi || true; ls "$pack/ld"; } >"$out/gpu.txt" 2>&1
+  set -o pipefail
+  # shellcheck disable=SC2086
+  "$pack/haptic_bench" --images 16 --repeats 5 --e2e-windows 4 --torch-device cuda \
+    --python "$(command -v python3)" --torch-script "$here/bench/torch_baseline.py" \
+    --json "$out/bench.json" ${HAPTIC_GPU_BENCH_ARGS:-} 2>&1 | tee "$out/bench.txt"
+  ;;
+*)
+  sed -n '2,16p' "$0"
+  exit 2
+  ;;
+esac
