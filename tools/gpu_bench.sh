@@ -9,7 +9,8 @@
 #   tools/gpu_bench.sh run            there, in one device call:
 #       run(command="tools/gpu_bench.sh run", carry=[".gpubench"], timeout_s=540)
 #
-# The run writes into $OUT: gpu.txt (nvidia-smi, the libraries taken from the pack), bench.txt and
+# The run writes into $OUT: gpu.txt (nvidia-smi, the libraries taken from the pack), tests.txt
+# (every Vulkan kernel against the CPU reference on the GPU), bench.txt and
 # bench.json. bench.json holds the kernel table and the released model end to end on the GPU,
 # fp32 and fp16 weights, with the CUDA PyTorch baseline in float32, float16 and bfloat16 from
 # the same run. HAPTIC_GPU_BENCH_ARGS adds arguments to the bench, e.g. --skip-kernels.
@@ -22,11 +23,15 @@ pack)
   build="${2:-$here/build}"
   bin="$build/bench/haptic_bench"
   [ -x "$bin" ] || { echo "gpu_bench: $bin not built (cmake --build $build --target haptic_bench)" >&2; exit 1; }
+  # The kernels' tests travel too, so the run checks every kernel on the GPU (the matrix-unit
+  # matmul included, which no CPU device runs) before its timings are read.
+  tests="$build/tests/test_ops_vk"
+  [ -x "$tests" ] || { echo "gpu_bench: $tests not built" >&2; exit 1; }
   rm -rf "$pack" && mkdir -p "$pack/lib"
-  cp "$bin" "$pack/"
-  strip "$pack/haptic_bench" 2>/dev/null || true
+  cp "$bin" "$tests" "$pack/"
+  strip "$pack/haptic_bench" "$pack/test_ops_vk" 2>/dev/null || true
   # Every library but glibc's own and the C++ runtime, which the machine has in newer versions.
-  ldd "$bin" | awk '/=> \// {print $3}' | while read -r lib; do
+  ldd "$bin" "$tests" | awk '/=> \// {print $3}' | sort -u | while read -r lib; do
     case "$(basename "$lib")" in
       libc.so.*|libm.so.*|libpthread.so.*|libdl.so.*|librt.so.*|ld-linux*|libstdc++.so.*|libgcc_s.so.*) ;;
       *) cp -L "$lib" "$pack/lib/" ;;
@@ -53,6 +58,7 @@ run)
   export LD_LIBRARY_PATH="$pack/ld${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
   { nvidia-smi || true; ls "$pack/ld"; } >"$out/gpu.txt" 2>&1
   set -o pipefail
+  HAPTIC_VK_VALIDATE=0 "$pack/test_ops_vk" 2>&1 | tail -n 80 >"$out/tests.txt" || echo "gpu_bench: kernel tests FAILED (see tests.txt)"
   # shellcheck disable=SC2086
   "$pack/haptic_bench" --images 16 --repeats 5 --e2e-windows 4 --torch-device cuda \
     --python "$(command -v python3)" --torch-script "$here/bench/torch_baseline.py" \
