@@ -35,6 +35,36 @@ double median_seconds(const std::function<void()>& f, int repeats) {
   return t[t.size() / 2];
 }
 
+// The widest FMA vector this build targets; one loop below serves every width.
+#if defined(__AVX512F__)
+struct Simd {
+  using V = __m512;
+  static constexpr int lanes = 16;
+  static V set(float x) { return _mm512_set1_ps(x); }
+  static V fma(V a, V b, V c) { return _mm512_fmadd_ps(a, b, c); }
+  static V add(V a, V b) { return _mm512_add_ps(a, b); }
+  static float first(V v) { return _mm512_cvtss_f32(v); }
+};
+#elif defined(__FMA__)
+struct Simd {
+  using V = __m256;
+  static constexpr int lanes = 8;
+  static V set(float x) { return _mm256_set1_ps(x); }
+  static V fma(V a, V b, V c) { return _mm256_fmadd_ps(a, b, c); }
+  static V add(V a, V b) { return _mm256_add_ps(a, b); }
+  static float first(V v) { return _mm256_cvtss_f32(v); }
+};
+#else
+struct Simd {
+  using V = float;
+  static constexpr int lanes = 1;
+  static V set(float x) { return x; }
+  static V fma(V a, V b, V c) { return a * b + c; }
+  static V add(V a, V b) { return a + b; }
+  static float first(V v) { return v; }
+};
+#endif
+
 double cpu_fma_peak_gflops() {
   // Independent FMA chains per thread, enough to cover the FMA latency on two pipes.
   constexpr int kChains = 12;
@@ -48,48 +78,17 @@ double cpu_fma_peak_gflops() {
     {
 #pragma omp single
       threads = omp_get_num_threads();
-#if defined(__AVX512F__)
-      using V = __m512;
-      constexpr int lanes = 16;
-      V acc[kChains];
-      for (int i = 0; i < kChains; ++i) acc[i] = _mm512_set1_ps(float(i) * 1e-3f);
-      const V a = _mm512_set1_ps(0.999999f), b = _mm512_set1_ps(1e-7f);
+      Simd::V acc[kChains];
+      for (int i = 0; i < kChains; ++i) acc[i] = Simd::set(float(i) * 1e-3f);
+      const Simd::V a = Simd::set(0.999999f), b = Simd::set(1e-7f);
       for (long k = 0; k < iters / 16; ++k)
-        for (int i = 0; i < kChains; ++i) acc[i] = _mm512_fmadd_ps(acc[i], a, b);
-      float buf[lanes];
-      for (int i = 1; i < kChains; ++i) acc[0] = _mm512_add_ps(acc[0], acc[i]);
-      _mm512_storeu_ps(buf, acc[0]);
-#elif defined(__FMA__)
-      using V = __m256;
-      constexpr int lanes = 8;
-      V acc[kChains];
-      for (int i = 0; i < kChains; ++i) acc[i] = _mm256_set1_ps(float(i) * 1e-3f);
-      const V a = _mm256_set1_ps(0.999999f), b = _mm256_set1_ps(1e-7f);
-      for (long k = 0; k < iters / 16; ++k)
-        for (int i = 0; i < kChains; ++i) acc[i] = _mm256_fmadd_ps(acc[i], a, b);
-      float buf[lanes];
-      for (int i = 1; i < kChains; ++i) acc[0] = _mm256_add_ps(acc[0], acc[i]);
-      _mm256_storeu_ps(buf, acc[0]);
-#else
-      constexpr int lanes = 1;
-      float acc[kChains];
-      for (int i = 0; i < kChains; ++i) acc[i] = float(i) * 1e-3f;
-      for (long k = 0; k < iters / 16; ++k)
-        for (int i = 0; i < kChains; ++i) acc[i] = acc[i] * 0.999999f + 1e-7f;
-      float buf[1] = {acc[0]};
-#endif
-      sink += buf[0];
+        for (int i = 0; i < kChains; ++i) acc[i] = Simd::fma(acc[i], a, b);
+      for (int i = 1; i < kChains; ++i) acc[0] = Simd::add(acc[0], acc[i]);
+      sink += Simd::first(acc[0]);
     }
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-#if defined(__AVX512F__)
-    const int lanes = 16;
-#elif defined(__FMA__)
-    const int lanes = 8;
-#else
-    const int lanes = 1;
-#endif
     if (sink == 12345.f) std::printf(" ");  // keeps the loop observable
-    best = std::max(best, double(threads) * (iters / 16) * kChains * lanes * 2 / s * 1e-9);
+    best = std::max(best, double(threads) * (iters / 16) * kChains * Simd::lanes * 2 / s * 1e-9);
   }
   return best;
 }
