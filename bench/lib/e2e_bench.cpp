@@ -162,12 +162,12 @@ struct E2e {
                         {"model", model_name}, {"seconds", s}, {"threads", omp_get_max_threads()}};
     std::string vs = "";
     // fp16 weights against torch in float16 where it ran (on a GPU), else against float32.
-    const std::string want = std::string(weights) == "f16" ? "float16" : "float32";
-    const std::string used = torch.count(want) ? want : "float32";
-    const auto& base = torch[used];
-    if (auto it = base.find(frames); it != base.end()) {
+    auto base = torch.find(std::string(weights) == "f16" ? "float16" : "float32");
+    if (base == torch.end()) base = torch.find("float32");
+    const auto it = base == torch.end() ? std::map<int, double>::const_iterator{} : base->second.find(frames);
+    if (base != torch.end() && it != base->second.end()) {
       j["torch_fps"] = it->second;
-      j["torch_dtype"] = used;
+      j["torch_dtype"] = base->first;
       j["vs_torch"] = fps / it->second;
       vs = "  " + std::to_string(fps / it->second).substr(0, 5) + "x torch";
     }
