@@ -33,7 +33,7 @@ Array raw(DType t, std::vector<int64_t> shape, const std::vector<uint8_t>& bytes
   Array a;
   a.dtype = t;
   a.shape = std::move(shape);
-  a.bytes = bytes;
+  a.bytes.assign(bytes.begin(), bytes.end());
   return a;
 }
 

@@ -123,13 +123,23 @@ Out from_float(double x, DType t) {
   return static_cast<Out>(x);
 }
 
-template <class Out>
-std::vector<Out> convert(const Array& a) {
+// The element count, once the bytes are known to hold exactly that many elements.
+int64_t checked_count(const Array& a) {
   const int64_t n = a.numel();
   if (static_cast<int64_t>(a.bytes.size()) != n * static_cast<int64_t>(dtype_size(a.dtype)))
     throw InputError("array of shape " + a.shape_str() + " and dtype " + dtype_name(a.dtype) +
                      " holds " + std::to_string(a.bytes.size()) + " bytes");
-  std::vector<Out> out(static_cast<size_t>(n));
+  return n;
+}
+
+template <class Out>
+void convert(const Array& a, Out* out) {
+  const int64_t n = checked_count(a);
+  if constexpr (std::is_same_v<Out, float>)
+    if (a.dtype == DType::F32) {  // most weights: a copy, not a per-element switch
+      if (n) std::memcpy(out, a.bytes.data(), a.bytes.size());
+      return;
+    }
   for (int64_t i = 0; i < n; ++i) {
     Out v{};
     switch (a.dtype) {
@@ -145,8 +155,14 @@ std::vector<Out> convert(const Array& a) {
       case DType::U8: v = static_cast<Out>(a.data<uint8_t>()[i]); break;
       case DType::Bool: v = static_cast<Out>(a.data<uint8_t>()[i] != 0); break;
     }
-    out[static_cast<size_t>(i)] = v;
+    out[i] = v;
   }
+}
+
+template <class Out>
+std::vector<Out> convert(const Array& a) {
+  std::vector<Out> out(static_cast<size_t>(checked_count(a)));
+  convert(a, out.data());
   return out;
 }
 
@@ -166,6 +182,7 @@ Array make(DType t, std::vector<int64_t> shape, const std::vector<T>& values) {
 }  // namespace
 
 std::vector<float> Array::to_f32() const { return convert<float>(*this); }
+void Array::to_f32(float* out) const { convert<float>(*this, out); }
 std::vector<double> Array::to_f64() const { return convert<double>(*this); }
 std::vector<int64_t> Array::to_i64() const { return convert<int64_t>(*this); }
 

@@ -1,6 +1,8 @@
 #pragma once
 // A host-side n-dimensional array of one dtype, as read from and written to npy/npz,
 // safetensors and checkpoints. Row-major (C order). Conversions are explicit.
+#include "model/io/huge_pages.h"
+
 #include <cstdint>
 #include <map>
 #include <stdexcept>
@@ -27,7 +29,7 @@ int64_t checked_numel(const std::vector<int64_t>& shape, const std::string& wher
 struct Array {
   DType dtype = DType::F32;
   std::vector<int64_t> shape;
-  std::vector<uint8_t> bytes;  // numel() * dtype_size(dtype)
+  ByteBuffer bytes;  // numel() * dtype_size(dtype)
 
   int64_t numel() const;
   int64_t dim(int i) const { return shape.at(i < 0 ? shape.size() + i : i); }
@@ -35,6 +37,7 @@ struct Array {
 
   // Element-wise conversions from any numeric dtype.
   std::vector<float> to_f32() const;
+  void to_f32(float* out) const;  // numel() floats, into memory the caller owns
   std::vector<double> to_f64() const;
   std::vector<int64_t> to_i64() const;
 

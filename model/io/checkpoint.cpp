@@ -116,7 +116,7 @@ bool contiguous(const TensorView& t) {
 }
 
 // Whether the view is exactly the storage's elements in order (the common case).
-bool whole_storage(const TensorView& t, const std::vector<uint8_t>& storage) {
+bool whole_storage(const TensorView& t, const ByteBuffer& storage) {
   int64_t n = 1;
   for (int64_t d : t.size) n *= d;
   return t.offset == 0 && n == t.storage.numel && contiguous(t) &&
@@ -168,7 +168,7 @@ bool as_tensor(const Value* v, TensorView& out, const std::string& where) {
 }
 
 // Copies the strided view into a contiguous array, checking every element lies in the storage.
-Array materialise(const TensorView& t, const std::vector<uint8_t>& storage, const std::string& where) {
+Array materialise(const TensorView& t, const ByteBuffer& storage, const std::string& where) {
   Array a;
   a.dtype = t.storage.dtype;
   a.shape = t.size;
@@ -265,7 +265,7 @@ Checkpoint read_checkpoint(const std::string& path, const CheckpointOptions& opt
   policy.allow_persistent_ids = true;
   policy.refusal_hint =
       "if you trust this file, allow it with --allow-global MODULE.NAME (at your own risk)";
-  const std::vector<uint8_t> bytes = zip.read(pkl);
+  const ByteBuffer bytes = zip.read(pkl);
   const std::string where = path + ": " + top + "/data.pkl";
   pickle::Tree tree = pickle::unpickle(bytes.data(), bytes.size(), policy, where);
 
@@ -312,7 +312,7 @@ Checkpoint read_checkpoint(const std::string& path, const CheckpointOptions& opt
     views.emplace_back(key, t);
     ++users[t.storage.key];
   }
-  std::unordered_map<std::string, std::vector<uint8_t>> storages;
+  std::unordered_map<std::string, ByteBuffer> storages;
   for (const auto& [key, t] : views) {
     const std::string tw = where + ": state_dict['" + key + "']";
     auto it = storages.find(t.storage.key);

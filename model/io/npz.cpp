@@ -139,10 +139,10 @@ class HeaderParser {
 
 // Fortran order to C order: element at Fortran linear index f has multi-index with the first
 // axis fastest; we write it at that multi-index's C linear position.
-std::vector<uint8_t> fortran_to_c(const uint8_t* src, const std::vector<int64_t>& shape, size_t esz) {
+ByteBuffer fortran_to_c(const uint8_t* src, const std::vector<int64_t>& shape, size_t esz) {
   int64_t n = 1;
   for (int64_t d : shape) n *= d;
-  std::vector<uint8_t> out(static_cast<size_t>(n) * esz);
+  ByteBuffer out(static_cast<size_t>(n) * esz);
   const size_t nd = shape.size();
   std::vector<int64_t> cstride(nd, 1);
   for (size_t i = nd; i-- > 1;) cstride[i - 1] = cstride[i] * shape[i];
@@ -315,7 +315,7 @@ ArrayMap read_npz(const std::string& path) {
   for (int64_t i = 0; i < zip.size(); ++i) {
     std::string name = zip.name(i);
     if (name.size() < 4 || name.compare(name.size() - 4, 4, ".npy") != 0) continue;
-    std::vector<uint8_t> bytes = zip.read(i);
+    const ByteBuffer bytes = zip.read(i);
     const std::string where = path + ": member '" + name + "'";
     if (is_text(parse_npy_header(bytes.data(), bytes.size(), where).descr)) continue;
     out[name.substr(0, name.size() - 4)] = read_npy_bytes(bytes.data(), bytes.size(), where);
@@ -329,7 +329,7 @@ std::map<std::string, std::string> read_npz_strings(const std::string& path) {
   for (int64_t i = 0; i < zip.size(); ++i) {
     std::string name = zip.name(i);
     if (name.size() < 4 || name.compare(name.size() - 4, 4, ".npy") != 0) continue;
-    std::vector<uint8_t> bytes = zip.read(i);
+    const ByteBuffer bytes = zip.read(i);
     const std::string where = path + ": member '" + name + "'";
     NpyHeader h = parse_npy_header(bytes.data(), bytes.size(), where);
     if (!is_text(h.descr) || checked_numel(h.shape, where) != 1) continue;

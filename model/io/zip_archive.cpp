@@ -60,7 +60,7 @@ uint64_t ZipReader::member_size(int64_t index) const {
   return st.size;
 }
 
-std::vector<uint8_t> ZipReader::read(int64_t index) const {
+ByteBuffer ZipReader::read(int64_t index) const {
   const std::string member = name(index);
   const uint64_t size = member_size(index);
   // The declared size comes from the file: check it against what the stored bytes can yield
@@ -83,7 +83,7 @@ std::vector<uint8_t> ZipReader::read(int64_t index) const {
     throw InputError(path_ + ": cannot open zip member '" + member + "' (" +
                      zip_strerror(za_) + ")");
   std::unique_ptr<zip_file_t, decltype(&zip_fclose)> guard(f, &zip_fclose);
-  std::vector<uint8_t> out(size);
+  ByteBuffer out(size);
   uint64_t got = 0;
   while (got < size) {
     zip_int64_t n = zip_fread(f, out.data() + got, size - got);

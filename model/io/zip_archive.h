@@ -1,6 +1,8 @@
 #pragma once
 // The little of libzip that npz and checkpoint reading need, with errors as InputError naming
 // the file and the member.
+#include "model/io/huge_pages.h"
+
 #include <cstdint>
 #include <string>
 #include <utility>
@@ -22,7 +24,7 @@ class ZipReader {
   int64_t find(const std::string& name) const;  // -1 when absent
   uint64_t member_size(int64_t index) const;     // uncompressed
   // The whole uncompressed member; a short or failing read is an error.
-  std::vector<uint8_t> read(int64_t index) const;
+  ByteBuffer read(int64_t index) const;
   const std::string& path() const { return path_; }
 
  private:

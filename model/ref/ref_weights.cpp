@@ -10,10 +10,8 @@ std::string shape_str(const std::vector<int64_t>& s) {
   return r + (s.size() == 1 ? ",)" : ")");
 }
 
-}  // namespace
-
-std::vector<float> take(const Weights& w, const std::string& key,
-                        const std::vector<int64_t>& shape) {
+// The tensor `key`, after the shape check take() documents.
+const Array& checked(const Weights& w, const std::string& key, const std::vector<int64_t>& shape) {
   const auto it = w.tensors.find(key);
   if (it == w.tensors.end())
     throw InputError(w.source + ": tensor '" + key + "' is missing (expected shape " +
@@ -22,15 +20,25 @@ std::vector<float> take(const Weights& w, const std::string& key,
   if (a.shape != shape)
     throw InputError(w.source + ": tensor '" + key + "' has shape " + a.shape_str() +
                      ", the configuration expects " + shape_str(shape));
-  return a.to_f32();
+  return a;
+}
+
+}  // namespace
+
+std::vector<float> take(const Weights& w, const std::string& key,
+                        const std::vector<int64_t>& shape) {
+  return checked(w, key, shape).to_f32();
 }
 
 Linear take_linear(const Weights& w, const std::string& prefix, int out, int in, bool bias) {
   Linear l;
   l.out = out;
   l.in = in;
-  const std::vector<float> v = take(w, prefix + ".weight", {out, in});
-  l.w.assign(v.begin(), v.end());
+  // Straight into the huge-page buffer: a detour through a vector would fault in and copy
+  // another 2.5 GB at ViT-H.
+  const Array& a = checked(w, prefix + ".weight", {out, in});
+  l.w.resize(size_t(a.numel()));
+  a.to_f32(l.w.data());
   if (bias) l.b = take(w, prefix + ".bias", {out});
   return l;
 }

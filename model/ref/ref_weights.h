@@ -1,7 +1,7 @@
 #pragma once
 // Weights of the CPU path, converted to float32 once when a network is prepared.
+#include "model/io/huge_pages.h"
 #include "model/io/weights.h"
-#include "model/ref/huge_pages.h"
 
 #include <cstdint>
 #include <string>

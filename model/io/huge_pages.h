@@ -1,17 +1,20 @@
 #pragma once
-// Storage for the CPU path's large buffers (weights, activations) on transparent huge pages
-// where the kernel offers them (THP "madvise" mode, Debian's default): a 2 MiB page takes one
-// fault and one TLB entry where 4 KiB pages take 512, which made a released-size window ~6 %
-// faster here (the same effect as GLIBC_TUNABLES=glibc.malloc.hugetlb=1, without asking the
-// user to set it). Small buffers go to the ordinary heap.
+// Storage for large host buffers (tensors read from files, the CPU path's weights and
+// activations) on transparent huge pages where the kernel offers them (THP "madvise" mode,
+// Debian's default): a 2 MiB page takes one fault and one TLB entry where 4 KiB pages take 512.
+// That made a released-size CPU window ~6 % faster, and reading a 2.8 GB weight file, whose
+// time went to page faults, several times faster (the same effect as
+// GLIBC_TUNABLES=glibc.malloc.hugetlb=1, without asking the user to set it). Small buffers go
+// to the ordinary heap.
 #include <cstddef>
+#include <cstdint>
 #include <cstdlib>
 #include <new>
 #include <vector>
 
 #include <sys/mman.h>
 
-namespace haptic::ref {
+namespace haptic {
 
 template <class T>
 struct HugePageAllocator {
@@ -43,5 +46,6 @@ struct HugePageAllocator {
 };
 
 using FloatBuffer = std::vector<float, HugePageAllocator<float>>;
+using ByteBuffer = std::vector<uint8_t, HugePageAllocator<uint8_t>>;
 
-}  // namespace haptic::ref
+}  // namespace haptic
