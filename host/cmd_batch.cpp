@@ -7,7 +7,6 @@
 #include "host/batch/report.h"
 #include "host/batch/shard.h"
 #include "host/command.h"
-#include "host/file_hash.h"
 #include "host/run_options.h"
 #include "model/io/array.h"
 
@@ -98,7 +97,7 @@ const Command kBatch("batch", [](CLI::App& app) {
     bo.force = o->force;
     bo.quiet = r.quiet;
     bo.backend = r.backend;
-    const std::string weights_hash = file_hash_fnv1a64(r.weights);
+    const std::string& weights_hash = m.weights_hash;
     bo.run.summary_extra["weights"] = {{"path", r.weights}, {"fnv1a64", weights_hash}};
     bo.run.summary_extra["hand_model"] = m.mano.source;
     bo.run.summary_extra["backend"] = r.backend;

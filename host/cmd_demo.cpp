@@ -3,7 +3,6 @@
 // scores the result against the known trajectories. Its numbers are not real estimates.
 #include "host/command.h"
 #include "host/demo_scene.h"
-#include "host/file_hash.h"
 #include "host/run_options.h"
 #include "host/run_pipeline.h"
 
@@ -45,7 +44,7 @@ const Command kDemo("demo", [](CLI::App& app) {
     cli.weights = scene.weights;
     LoadedModel m = load_model(cli);
     RunOptions opts = to_run_options(cli);
-    opts.summary_extra["weights"] = {{"path", scene.weights}, {"fnv1a64", file_hash_fnv1a64(scene.weights)},
+    opts.summary_extra["weights"] = {{"path", scene.weights}, {"fnv1a64", m.weights_hash},
                                      {"note", "random weights: not real estimates"}};
     opts.summary_extra["hand_model"] = m.mano.source;
     opts.summary_extra["backend"] = cli.backend;

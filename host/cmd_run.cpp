@@ -1,7 +1,6 @@
 // `haptic run`: a video (file or folder of images) and its hand boxes in, per-track 4D hand
 // trajectories and their files out (SPEC §3-§5).
 #include "host/command.h"
-#include "host/file_hash.h"
 #include "host/run_options.h"
 #include "host/run_pipeline.h"
 
@@ -18,7 +17,7 @@ const Command kRun("run", [](CLI::App& app) {
   c->callback([o] {
     LoadedModel m = load_model(*o);
     RunOptions opts = to_run_options(*o);
-    opts.summary_extra["weights"] = {{"path", o->weights}, {"fnv1a64", file_hash_fnv1a64(o->weights)}};
+    opts.summary_extra["weights"] = {{"path", o->weights}, {"fnv1a64", m.weights_hash}};
     opts.summary_extra["hand_model"] = m.mano.source;
     opts.summary_extra["backend"] = o->backend;
     RunResult r = run_video(opts, *m.net, m.mano);

@@ -1,6 +1,9 @@
 #include "host/run_options.h"
 
+#include "host/file_hash.h"
 #include "model/mano/mano_model.h"
+
+#include <future>
 
 namespace haptic {
 
@@ -49,10 +52,12 @@ RunOptions to_run_options(const RunCli& o) {
 
 LoadedModel load_model(const RunCli& o) {
   LoadedModel m;
-  m.weights = load_weights(o.weights);
+  // The hash reads the file byte by byte (3 s for ViT-H): beside the load, not after it.
+  std::future<std::string> hash = std::async(std::launch::async, file_hash_fnv1a64, o.weights);
+  const Weights weights = load_weights(o.weights);
   if (!o.mano.empty()) {
     m.mano = load_mano(o.mano);
-  } else if (auto own = mano_from_weights(m.weights)) {
+  } else if (auto own = mano_from_weights(weights)) {
     m.mano = std::move(*own);
   } else {
     throw InputError(o.weights + ": no hand model: the weights carry no mano.* tensors; pass "
@@ -63,7 +68,8 @@ LoadedModel load_model(const RunCli& o) {
   no.backend = parse_backend(o.backend);
   if (o.device >= 0) no.device.device_index = uint32_t(o.device);
   no.f16_weights = o.f16;
-  m.net = make_network(m.weights, no, &m.mano);
+  m.net = make_network(weights, no, &m.mano);
+  m.weights_hash = hash.get();
   return m;
 }
 

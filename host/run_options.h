@@ -27,8 +27,11 @@ void add_run_options(CLI::App& c, RunCli& o, bool inputs);
 
 RunOptions to_run_options(const RunCli& o);
 
+// The file's weights are not kept: the network holds its own copy (float32 on the CPU path, the
+// device's on Vulkan), and keeping the file's too would double the resident memory of a run
+// (2.5 GB more for ViT-H).
 struct LoadedModel {
-  Weights weights;
+  std::string weights_hash;  // FNV-1a 64 of the weight file, hex (provenance, batch resume)
   ManoModel mano;
   std::unique_ptr<Network> net;
 };
