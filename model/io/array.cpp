@@ -57,7 +57,7 @@ int64_t checked_numel(const std::vector<int64_t>& shape, const std::string& wher
   return empty ? 0 : nonzero;
 }
 
-std::string Array::shape_str() const {
+std::string shape_str(const std::vector<int64_t>& shape) {
   std::string s = "(";
   for (size_t i = 0; i < shape.size(); ++i) {
     if (i) s += ", ";
@@ -205,14 +205,11 @@ Array Array::cast(DType to) const {
     auto f = to_f32();
     for (int64_t i = 0; i < n; ++i) out.data<uint16_t>()[i] = float_to_half(f[i]);
   } else if (to == DType::F32) {
-    auto f = to_f32();
-    std::memcpy(out.bytes.data(), f.data(), out.bytes.size());
+    convert(*this, out.data<float>());
   } else if (to == DType::F64) {
-    auto f = to_f64();
-    std::memcpy(out.bytes.data(), f.data(), out.bytes.size());
+    convert(*this, out.data<double>());
   } else if (to == DType::I64) {
-    auto f = to_i64();
-    std::memcpy(out.bytes.data(), f.data(), out.bytes.size());
+    convert(*this, out.data<int64_t>());
   } else {
     throw std::invalid_argument(std::string("Array::cast to ") + dtype_name(to) + " unsupported");
   }

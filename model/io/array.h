@@ -22,6 +22,9 @@ enum class DType { F32, F64, F16, BF16, I64, I32, I16, I8, U8, Bool, U32 };
 size_t dtype_size(DType t);
 const char* dtype_name(DType t);  // "float32", "int64", ...
 
+// "(8, 3, 256, 256)"; a 1-D shape as Python writes it, "(4,)".
+std::string shape_str(const std::vector<int64_t>& shape);
+
 // The element count of a shape read from a file, refusing (InputError naming `where`) one whose
 // non-zero dims multiply past 2^40 elements.
 int64_t checked_numel(const std::vector<int64_t>& shape, const std::string& where);
@@ -33,7 +36,7 @@ struct Array {
 
   int64_t numel() const;
   int64_t dim(int i) const { return shape.at(i < 0 ? shape.size() + i : i); }
-  std::string shape_str() const;  // "(8, 3, 256, 256)"
+  std::string shape_str() const { return haptic::shape_str(shape); }
 
   // Element-wise conversions from any numeric dtype.
   std::vector<float> to_f32() const;

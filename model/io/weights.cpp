@@ -13,12 +13,6 @@ const std::string kVit = "backbone.";
 const std::string kHead = "mano_head.";
 const std::string kDec = "mano_head.transformer.transformer.";
 
-std::string shape_str(const std::vector<int64_t>& s) {
-  Array a;
-  a.shape = s;
-  return a.shape_str();
-}
-
 bool starts_with(const std::string& s, const std::string& p) { return s.rfind(p, 0) == 0; }
 
 // Official keys that exist in every checkpoint but that inference does not read (see
@@ -35,6 +29,16 @@ const std::set<std::string>& known_unused() {
 const Array& Weights::get(const std::string& key) const {
   auto it = tensors.find(key);
   if (it == tensors.end()) throw InputError(source + ": missing tensor '" + key + "'");
+  return it->second;
+}
+
+const Array& Weights::get(const std::string& key, const std::vector<int64_t>& shape) const {
+  auto it = tensors.find(key);
+  if (it == tensors.end())
+    throw InputError(source + ": missing tensor '" + key + "' (expected shape " + shape_str(shape) + ")");
+  if (it->second.shape != shape)
+    throw InputError(source + ": tensor '" + key + "' has shape " + it->second.shape_str() +
+                     ", the configuration expects " + shape_str(shape));
   return it->second;
 }
 

@@ -18,6 +18,9 @@ struct Weights {
   bool has(const std::string& key) const { return tensors.count(key) != 0; }
   // Throws InputError naming the file and the key when absent.
   const Array& get(const std::string& key) const;
+  // The same, and an InputError naming the file, the key and both shapes unless the tensor
+  // has exactly `shape`: what a backend checks as it takes each weight.
+  const Array& get(const std::string& key, const std::vector<int64_t>& shape) const;
   std::vector<float> f32(const std::string& key) const { return get(key).to_f32(); }
 };
 

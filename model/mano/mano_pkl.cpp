@@ -39,12 +39,6 @@ int64_t numel(const std::vector<int64_t>& s) {
 // values: bound it (MANO's J_regressor is 16 x 778).
 constexpr int64_t kMaxDense = int64_t{1} << 26;
 
-std::string shape_str(const std::vector<int64_t>& s) {
-  Array a;
-  a.shape = s;
-  return a.shape_str();
-}
-
 class Reader {
  public:
   explicit Reader(std::string where) : where_(std::move(where)) {}

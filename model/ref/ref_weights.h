@@ -20,8 +20,7 @@ struct Norm {
   std::vector<float> g, b;
 };
 
-// The tensor `key` as float32, after checking that its shape is exactly `shape`; otherwise an
-// InputError naming the weight file, the key and both shapes.
+// The tensor `key` as float32, after Weights::get's shape check.
 std::vector<float> take(const Weights& w, const std::string& key,
                         const std::vector<int64_t>& shape);
 
