@@ -1,6 +1,7 @@
 #include "model/vk_weights.h"
 
 #include <cstring>
+#include <stdexcept>
 
 namespace haptic {
 
@@ -8,52 +9,47 @@ VkWeightLoader::VkWeightLoader(const Weights& w, ops::Device& dev, hvk::Arena& a
     : w_(w), dev_(dev), arena_(arena), force_f16_(force_f16) {}
 
 std::vector<float> VkWeightLoader::host(const std::string& key, const std::vector<int64_t>& shape) const {
-  const Array& a = w_.get(key);
-  if (a.shape != shape) {
-    Array want;
-    want.shape = shape;
-    throw InputError(w_.source + ": tensor '" + key + "' has shape " + a.shape_str() +
-                     ", the configuration expects " + want.shape_str());
-  }
-  return a.to_f32();
+  return w_.get(key, shape).to_f32();
+}
+
+hvk::Slice VkWeightLoader::upload(const void* data, size_t bytes) {
+  hvk::Slice s = arena_.alloc(bytes);
+  dev_.xfer().upload(s, data, bytes);
+  return s;
 }
 
 hvk::Slice VkWeightLoader::floats(const std::vector<float>& v) {
-  hvk::Slice s = arena_.alloc(v.size() * sizeof(float));
-  dev_.xfer().upload(s, v.data(), v.size() * sizeof(float));
-  return s;
+  return upload(v.data(), v.size() * sizeof(float));
 }
 
-hvk::Slice VkWeightLoader::matrix(const std::vector<float>& w, const Array* half_source,
-                                  int64_t first, int64_t count) {
-  if (!force_f16_ && !half_source) {
-    std::vector<float> part(w.begin() + first, w.begin() + first + count);
-    return floats(part);
-  }
+hvk::Slice VkWeightLoader::matrix(const Array& a, int64_t first, int64_t count) {
+  // Weights hold F32 or F16 (load_weights refuses the rest). Both go up from the file's own
+  // bytes, with no host copy of a 2.8 GB model, unless float32 is to be rounded.
+  if (a.dtype != DType::F32 && a.dtype != DType::F16)
+    throw std::invalid_argument(w_.source + ": a " + dtype_name(a.dtype) + " weight matrix");
+  if (a.dtype == DType::F32 && !force_f16_) return upload(a.data<float>() + first, count * sizeof(float));
   // Packed halves, two per 32-bit word; an odd count gets a zero pad.
   std::vector<uint16_t> h(static_cast<size_t>(count + (count & 1)), 0);
-  if (half_source)
-    std::memcpy(h.data(), half_source->data<uint16_t>() + first, count * sizeof(uint16_t));
-  else
-    for (int64_t i = 0; i < count; ++i) h[i] = float_to_half(w[first + i]);
-  hvk::Slice s = arena_.alloc(h.size() * sizeof(uint16_t));
-  dev_.xfer().upload(s, h.data(), h.size() * sizeof(uint16_t));
-  return s;
+  if (a.dtype == DType::F16) {
+    std::memcpy(h.data(), a.data<uint16_t>() + first, count * sizeof(uint16_t));
+  } else {
+    const float* w = a.data<float>() + first;
+    for (int64_t i = 0; i < count; ++i) h[i] = float_to_half(w[i]);
+  }
+  return upload(h.data(), h.size() * sizeof(uint16_t));
 }
 
 VkLinear VkWeightLoader::linear(const std::string& prefix, int out, int in, bool bias, int row0,
                                 int rows, const std::vector<int64_t>& wshape) {
-  const std::string wk = prefix + ".weight";
-  std::vector<float> w = host(wk, wshape.empty() ? std::vector<int64_t>{out, in} : wshape);
-  const Array& a = w_.get(wk);
+  const Array& a = w_.get(prefix + ".weight", wshape.empty() ? std::vector<int64_t>{out, in} : wshape);
   VkLinear l;
   l.out = rows < 0 ? out : rows;
   l.in = in;
   l.f16 = force_f16_ || a.dtype == DType::F16;
-  l.w = matrix(w, a.dtype == DType::F16 ? &a : nullptr, int64_t(row0) * in, int64_t(l.out) * in);
+  l.w = matrix(a, int64_t(row0) * in, int64_t(l.out) * in);
   if (bias) {
-    auto b = host(prefix + ".bias", {out});
-    l.b = floats(std::vector<float>(b.begin() + row0, b.begin() + row0 + l.out));
+    const std::vector<float> b = host(prefix + ".bias", {out});
+    l.b = upload(b.data() + row0, size_t(l.out) * sizeof(float));
   }
   return l;
 }

@@ -39,7 +39,9 @@ class VkWeightLoader {
   std::vector<float> host(const std::string& key, const std::vector<int64_t>& shape) const;
 
  private:
-  hvk::Slice matrix(const std::vector<float>& w, const Array* half_source, int64_t first, int64_t count);
+  // Elements [first, first + count) of a weight, in the precision VkLinear::f16 says.
+  hvk::Slice matrix(const Array& a, int64_t first, int64_t count);
+  hvk::Slice upload(const void* data, size_t bytes);
   const Weights& w_;
   ops::Device& dev_;
   hvk::Arena& arena_;
