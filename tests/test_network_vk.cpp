@@ -139,12 +139,6 @@ TEST(NetworkVkF16, CloseToFloat32Model) {
   }
 }
 
-}  // namespace
-}  // namespace haptic::test
-
-namespace haptic::test {
-namespace {
-
 // What the bench reports as device memory: the bytes in use, not whole arena blocks. fp16
 // storage halves the matrices (norms and biases stay float32), and a window's activations
 // come on top of the weights, inside what the arenas hold.

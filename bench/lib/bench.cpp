@@ -2,10 +2,8 @@
 
 #include "model/ref/gemm.h"
 
+#include <Eigen/Core>
 #include <omp.h>
-#if defined(__x86_64__)
-#include <immintrin.h>
-#endif
 
 #include <algorithm>
 #include <chrono>
@@ -35,35 +33,10 @@ double median_seconds(const std::function<void()>& f, int repeats) {
   return t[t.size() / 2];
 }
 
-// The widest FMA vector this build targets; one loop below serves every width.
-#if defined(__AVX512F__)
-struct Simd {
-  using V = __m512;
-  static constexpr int lanes = 16;
-  static V set(float x) { return _mm512_set1_ps(x); }
-  static V fma(V a, V b, V c) { return _mm512_fmadd_ps(a, b, c); }
-  static V add(V a, V b) { return _mm512_add_ps(a, b); }
-  static float first(V v) { return _mm512_cvtss_f32(v); }
-};
-#elif defined(__FMA__)
-struct Simd {
-  using V = __m256;
-  static constexpr int lanes = 8;
-  static V set(float x) { return _mm256_set1_ps(x); }
-  static V fma(V a, V b, V c) { return _mm256_fmadd_ps(a, b, c); }
-  static V add(V a, V b) { return _mm256_add_ps(a, b); }
-  static float first(V v) { return _mm256_cvtss_f32(v); }
-};
-#else
-struct Simd {
-  using V = float;
-  static constexpr int lanes = 1;
-  static V set(float x) { return x; }
-  static V fma(V a, V b, V c) { return a * b + c; }
-  static V add(V a, V b) { return a + b; }
-  static float first(V v) { return v; }
-};
-#endif
+// The widest FMA packet this build targets, through Eigen's packet layer (which the CPU path's
+// GEMM runs on): one loop serves AVX-512, AVX2+FMA and scalar builds.
+using Packet = Eigen::internal::packet_traits<float>::type;
+constexpr int kLanes = Eigen::internal::unpacket_traits<Packet>::size;
 
 double cpu_fma_peak_gflops() {
   // Independent FMA chains per thread, enough to cover the FMA latency on two pipes.
@@ -78,17 +51,18 @@ double cpu_fma_peak_gflops() {
     {
 #pragma omp single
       threads = omp_get_num_threads();
-      Simd::V acc[kChains];
-      for (int i = 0; i < kChains; ++i) acc[i] = Simd::set(float(i) * 1e-3f);
-      const Simd::V a = Simd::set(0.999999f), b = Simd::set(1e-7f);
+      namespace ei = Eigen::internal;
+      Packet acc[kChains];
+      for (int i = 0; i < kChains; ++i) acc[i] = ei::pset1<Packet>(float(i) * 1e-3f);
+      const Packet a = ei::pset1<Packet>(0.999999f), b = ei::pset1<Packet>(1e-7f);
       for (long k = 0; k < iters / 16; ++k)
-        for (int i = 0; i < kChains; ++i) acc[i] = Simd::fma(acc[i], a, b);
-      for (int i = 1; i < kChains; ++i) acc[0] = Simd::add(acc[0], acc[i]);
-      sink += Simd::first(acc[0]);
+        for (int i = 0; i < kChains; ++i) acc[i] = ei::pmadd(acc[i], a, b);
+      for (int i = 1; i < kChains; ++i) acc[0] = ei::padd(acc[0], acc[i]);
+      sink += ei::pfirst(acc[0]);
     }
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (sink == 12345.f) std::printf(" ");  // keeps the loop observable
-    best = std::max(best, double(threads) * (iters / 16) * kChains * Simd::lanes * 2 / s * 1e-9);
+    best = std::max(best, double(threads) * (iters / 16) * kChains * kLanes * 2 / s * 1e-9);
   }
   return best;
 }

@@ -164,13 +164,13 @@ struct E2e {
     // fp16 weights against torch in float16 where it ran (on a GPU), else against float32.
     auto base = torch.find(std::string(weights) == "f16" ? "float16" : "float32");
     if (base == torch.end()) base = torch.find("float32");
-    const auto it = base == torch.end() ? std::map<int, double>::const_iterator{} : base->second.find(frames);
-    if (base != torch.end() && it != base->second.end()) {
-      j["torch_fps"] = it->second;
-      j["torch_dtype"] = base->first;
-      j["vs_torch"] = fps / it->second;
-      vs = "  " + std::to_string(fps / it->second).substr(0, 5) + "x torch";
-    }
+    if (base != torch.end())
+      if (const auto it = base->second.find(frames); it != base->second.end()) {
+        j["torch_fps"] = it->second;
+        j["torch_dtype"] = base->first;
+        j["vs_torch"] = fps / it->second;
+        vs = "  " + std::to_string(fps / it->second).substr(0, 5) + "x torch";
+      }
     std::printf("  %-7s %-4s %4d frames %9.2f s %8.3f frames/s  peak RSS %7.0f MB  device %7.0f MB "
                 "(weights %.0f, held %.0f)%s\n",
                 backend, weights, frames, s, fps, rss, dev_mb, mb(double(dm.weights)),
