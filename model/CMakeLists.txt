@@ -3,8 +3,21 @@
 #   haptic_ref      the CPU reference path (Eigen only, on top of the formats)
 #   haptic_model    the network and MANO on Vulkan (engine + kernels), checked against haptic_ref
 file(GLOB HAPTIC_FORMATS_SRC CONFIGURE_DEPENDS io/*.cpp mano/*.cpp)
-add_library(haptic_formats STATIC config.cpp network_io.cpp ${HAPTIC_FORMATS_SRC})
-target_include_directories(haptic_formats PUBLIC "${CMAKE_SOURCE_DIR}")
+# The TFLite reader's accessors and verifier come from our subset of the schema, compiled by
+# Debian's flatc at build time (model/io/tflite_schema.fbs -> <build>/model/io/*_generated.h).
+find_program(FLATC flatc REQUIRED)
+find_package(FlatBuffers REQUIRED)
+set(HAPTIC_TFLITE_SCHEMA "${CMAKE_CURRENT_SOURCE_DIR}/io/tflite_schema.fbs")
+set(HAPTIC_TFLITE_GEN "${CMAKE_BINARY_DIR}/model/io/tflite_schema_generated.h")
+add_custom_command(
+  OUTPUT "${HAPTIC_TFLITE_GEN}"
+  COMMAND ${FLATC} --cpp --scoped-enums -o "${CMAKE_BINARY_DIR}/model/io" "${HAPTIC_TFLITE_SCHEMA}"
+  DEPENDS "${HAPTIC_TFLITE_SCHEMA}"
+  COMMENT "flatc tflite_schema.fbs"
+  VERBATIM)
+add_library(haptic_formats STATIC config.cpp network_io.cpp ${HAPTIC_FORMATS_SRC} "${HAPTIC_TFLITE_GEN}")
+# The generated header is public for the tests, which build hostile models with it.
+target_include_directories(haptic_formats PUBLIC "${CMAKE_SOURCE_DIR}" "${CMAKE_BINARY_DIR}")
 target_link_libraries(haptic_formats PUBLIC nlohmann_json::nlohmann_json PRIVATE PkgConfig::LIBZIP yaml-cpp)
 
 file(GLOB HAPTIC_REF_SRC CONFIGURE_DEPENDS ref/*.cpp)

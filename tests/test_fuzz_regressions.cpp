@@ -66,6 +66,8 @@ void parse_strictly(const std::string& target, const std::vector<uint8_t>& b) {
     EXPECT_FALSE(parse_boxes_csv(std::string(b.begin(), b.end()), "seed").tracks.empty());
   } else if (target == "keypoints_json") {
     EXPECT_FALSE(refine::parse_keypoints_json(std::string(b.begin(), b.end()), "seed", 21).tracks.empty());
+  } else if (target == "tflite") {
+    EXPECT_FALSE(tflite::parse_tflite(d, n, "seed").ops.empty());
   }
 }
 

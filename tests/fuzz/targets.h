@@ -11,6 +11,7 @@
 #include "model/io/npz.h"
 #include "model/io/pickle.h"
 #include "model/io/safetensors.h"
+#include "model/io/tflite.h"
 #include "model/io/zip_archive.h"
 #include "model/mano/mano_model.h"
 
@@ -176,6 +177,25 @@ inline void keypoints_json(const uint8_t* d, size_t n) {
   });
 }
 
+// A model read whole is walked as the graph executors walk it: every operator's tensors and
+// every constant's values.
+inline void tflite_model(const uint8_t* d, size_t n) {
+  refuse_ok([&] {
+    tflite::Model m = tflite::parse_tflite(d, n, "fuzz.tflite");
+    size_t sum = 0;
+    for (const auto& o : m.ops)
+      for (int t : o.inputs)
+        if (t >= 0) {
+          const auto& x = m.tensor(t);
+          if (x.kind == tflite::Tensor::Kind::ConstF16 || x.kind == tflite::Tensor::Kind::ConstF32)
+            sum += x.values_f32().size();
+          if (x.kind == tflite::Tensor::Kind::ConstI32 && int64_t(x.i32.size()) != x.numel())
+            std::abort();
+        }
+    (void)sum;
+  });
+}
+
 struct Target {
   const char* name;
   void (*run)(const uint8_t*, size_t);
@@ -188,7 +208,7 @@ inline const std::vector<Target>& targets() {
       {"checkpoint", checkpoint},   {"checkpoint_pickle", checkpoint_pickle},
       {"mano_pkl", mano_pkl},       {"mano", mano},
       {"boxes_json", boxes_json},   {"boxes_csv", boxes_csv},
-      {"keypoints_json", keypoints_json}};
+      {"keypoints_json", keypoints_json}, {"tflite", tflite_model}};
   return t;
 }
 
