@@ -1,0 +1,76 @@
+#pragma once
+// MediaPipe Hands' video pipeline (modules/hand_landmark/hand_landmark_tracking_cpu.pbtxt) over
+// any HandModels backend, plus stable track ids:
+//  - palm detection runs only when fewer hands were tracked into this frame than max_hands; its
+//    first max_hands detections (best first) become ROIs;
+//  - those ROIs and the ones tracked from the previous frame's landmarks are associated at IoU 0.5
+//    (tracked ROIs win, rect_association.h);
+//  - the landmark model runs on every ROI, all of a frame's crops in one batch; a hand whose
+//    presence is not above min_presence is dropped; the others give the next frame's ROIs.
+// Track ids (not MediaPipe's): a tracked ROI keeps the id of the hand it came from. A hand that
+// appears from a palm detection takes the id of a recently lost track when one is near: lost at
+// most max_gap frames ago (frames in which it was missing) and its last box's centre within
+// reid_distance times that box's longer side of the new box's centre; the nearest such track
+// wins, each lost id is given out once. Otherwise it gets a new id (0, 1, 2, ... in order of
+// appearance). Sides are decided over the whole video afterwards (hand_sides.h).
+#include "host/detect/hand_landmarks.h"
+#include "host/detect/hand_models.h"
+#include "host/detect/palm_detections.h"
+#include "host/detect/rect_association.h"
+
+#include <opencv2/core.hpp>
+
+#include <vector>
+
+namespace haptic::detect {
+
+struct TrackerOptions {
+  int max_hands = 2;            // num_hands
+  float min_detection = 0.5f;   // palm min_score_thresh
+  float min_presence = 0.5f;    // presence threshold (strict >)
+  int max_gap = 15;             // frames a lost id waits to be found again (0.5 s at 30 fps)
+  float reid_distance = 1.0f;   // how near a re-found hand must be, in lost-box long sides
+};
+
+// One hand found in a frame.
+struct TrackedHand {
+  int track_id = -1;
+  bool from_palm = false;   // its ROI came from this frame's palm detection
+  NormRect roi;             // the ROI its landmarks were found in
+  HandLandmarks landmarks;  // in the image (normalised), world in metres
+  NormRect next_roi;        // the ROI it gives the next frame
+  std::array<float, 2 * kLandmarks> pixels{};  // x, y of each landmark in pixels
+  AaBox box;                // min/max of the 21 landmarks in pixels
+};
+
+struct FrameHands {
+  std::vector<TrackedHand> hands;  // in the association's order
+  bool palm_ran = false;
+  std::vector<PalmDetection> palms;  // this frame's palm detections (all, best first) when it ran
+};
+
+class HandTracker {
+ public:
+  HandTracker(HandModels& models, TrackerOptions opt = {});
+  // One frame: 8-bit RGB (CV_8UC3), every frame of a video the same size. Calls models.palm()
+  // at most once and models.landmarks() at most once.
+  FrameHands process(const cv::Mat& rgb);
+  int frames_processed() const { return frame_; }
+
+ private:
+  // Where and when each id was last seen; seen_[id].id == id.
+  struct Seen {
+    int id = -1, last_frame = 0;
+    AaBox box;
+  };
+  void assign_new_ids(std::vector<TrackedHand>& hands);
+
+  HandModels& models_;
+  TrackerOptions opt_;
+  std::vector<TrackedRect> prev_;  // ROIs tracked into the next frame, with their ids
+  std::vector<Seen> seen_;
+  int next_id_ = 0, frame_ = 0;
+  std::vector<float> palm_input_, crops_;
+};
+
+}  // namespace haptic::detect
