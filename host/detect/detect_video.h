@@ -1,0 +1,35 @@
+#pragma once
+// The whole of `haptic detect` on any HandModels backend: read the video, track every frame,
+// settle the sides, write DIR/boxes.json and DIR/keypoints.json and (unless told not to)
+// DIR/detect.mp4. `haptic run --video` without boxes can call this and then read the boxes.
+#include "host/detect/detect_outputs.h"
+#include "host/detect/hand_models.h"
+#include "host/detect/hand_tracker.h"
+
+#include <string>
+#include <vector>
+
+namespace haptic::detect {
+
+struct DetectOptions {
+  TrackerOptions tracker;
+  bool video = true;   // write detect.mp4
+  bool quiet = false;  // no progress line
+};
+
+struct DetectResult {
+  int64_t frames = 0;
+  int64_t palm_frames = 0;         // frames on which palm detection ran
+  int64_t hand_frames = 0;         // (frame, hand) pairs found
+  int tracks = 0;                  // tracker ids given out
+  std::vector<SideTrack> sides;    // what boxes.json / keypoints.json hold
+  std::vector<FrameHands> per_frame;
+  double track_ms = 0;             // wall time of the tracking pass
+};
+
+// `video`: anything VideoSource opens (a video file or a folder of images). Creates out_dir.
+// Errors naming the file are InputError.
+DetectResult detect_video(const std::string& video, const std::string& out_dir, HandModels& models,
+                          const DetectOptions& opt = {});
+
+}  // namespace haptic::detect
