@@ -6,18 +6,22 @@
 // MediaPipe control flow, the track ids through a gap, the sides and the output files.
 #include "host/detect/detect_drawing.h"
 #include "host/detect/detect_outputs.h"
+#include "host/detect/detect_video.h"
 #include "host/detect/hand_sides.h"
 #include "host/detect/hand_tracker.h"
 #include "host/detect/palm_anchors.h"
 #include "host/detect/rect_association.h"
 #include "host/refine/keypoints_file.h"
+#include "host/video_source.h"
 #include "tests/testutil.h"
 
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
 #include <cmath>
-#include <fstream>
+#include <cstdio>
+#include <filesystem>
+#include <opencv2/imgcodecs.hpp>
 
 using namespace haptic;
 using namespace haptic::detect;
@@ -334,4 +338,52 @@ TEST(DetectDrawing, BonesAndPixelsDrawn) {
   const cv::Vec3b wrist = bgr.at<cv::Vec3b>(int(std::lround(h.pixels[1])), int(std::lround(h.pixels[0])));
   EXPECT_EQ(wrist, cv::Vec3b(255, 255, 255));
   EXPECT_GT(cv::countNonZero(bgr.reshape(1) > 0), 200);
+}
+
+TEST(DetectVideo, FolderOfFramesToBoxesKeypointsAndVideo) {
+  // 12 frames: a right (red) hand throughout moving right, a left (blue) one that leaves for
+  // frames 5-7 and comes back near where it was.
+  haptic::test::TempDir dir;
+  const std::string frames_dir = dir / "frames", out = dir / "out";
+  std::filesystem::create_directories(frames_dir);
+  for (int t = 0; t < 12; ++t) {
+    std::vector<Square> sq = {{80.f + 3 * t, 120, 44, kRed}};
+    if (t < 5 || t > 7) sq.push_back({240, 110.f + t, 44, kBlue});
+    cv::Mat bgr;
+    cv::cvtColor(frame_of(sq), bgr, cv::COLOR_RGB2BGR);
+    char name[32];
+    std::snprintf(name, sizeof name, "/%03d.png", t);
+    ASSERT_TRUE(cv::imwrite(frames_dir + name, bgr));
+  }
+  FakeModels m;
+  DetectOptions opt;
+  opt.quiet = true;
+  DetectResult r = detect_video(frames_dir, out, m, opt);
+  EXPECT_EQ(r.frames, 12);
+  EXPECT_EQ(r.hand_frames, 12 + 9);
+  EXPECT_EQ(r.tracks, 2);  // the left hand kept its id through the 3-frame gap
+  EXPECT_EQ(m.palm_calls, r.palm_frames);
+  EXPECT_EQ(m.landmark_calls, 12);  // one batched call per frame
+  ASSERT_EQ(r.sides.size(), 2u);
+  EXPECT_EQ(r.sides[0].id, "right");
+  EXPECT_EQ(r.sides[1].id, "left");
+  EXPECT_FALSE(r.sides[1].boxes[6].has_value());
+  ASSERT_TRUE(r.sides[1].boxes[8].has_value());
+  EXPECT_GT(r.sides[1].boxes[8]->x1, 200.f);
+  BoxesFile bf = read_boxes_file(out + "/boxes.json");
+  check_boxes_against_video(bf, 12, 320, 240, out + "/boxes.json");
+  auto kp = refine::read_keypoints_file(out + "/keypoints.json", 21);
+  EXPECT_EQ(kp.tracks.size(), 2u);
+  ASSERT_TRUE(std::filesystem::exists(out + "/detect.mp4"));
+  VideoSource check(out + "/detect.mp4");
+  EXPECT_EQ(check.frames(), 12);
+  // No hands at all: empty tracks, files still written, no error.
+  const std::string empty_dir = dir / "empty";
+  std::filesystem::create_directories(empty_dir);
+  cv::imwrite(empty_dir + "/0.png", cv::Mat(240, 320, CV_8UC3, cv::Scalar::all(0)));
+  opt.video = false;
+  r = detect_video(empty_dir, dir / "out2", m, opt);
+  EXPECT_TRUE(r.sides.empty());
+  EXPECT_TRUE(std::filesystem::exists(dir / "out2/boxes.json"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "out2/detect.mp4"));
 }

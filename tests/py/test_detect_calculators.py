@@ -69,7 +69,9 @@ def compare_rows(name, got, want, angle_cols=()):
     for c in angle_cols:
         diff[:, c] = angle_diff(got[:, c].astype(np.float64), want[:, c])
     worst = float(diff.max())
-    check(name, worst <= TOL, "%d rows, max |diff| %.2e" % (len(got), worst))
+    where = np.unravel_index(int(np.argmax(diff)), diff.shape)
+    check(name, worst <= TOL, "%d rows, max |diff| %.2e (column %d, value %.4g)"
+          % (len(got), worst, where[1], float(want[where])))
 
 
 # ---- inputs ---------------------------------------------------------------------------------
@@ -150,6 +152,98 @@ for i in range(40):
     pad = (0.0, 0.0, 0.0, 0.0) if i % 5 else (0.1, 0.0, 0.1, 0.0)
     world = rng.normal(0, 0.05, (21, 3))
     lm_cases.append((xyz.astype(np.float32).ravel(), world.astype(np.float32).ravel(), rect, pad, (W, H)))
+
+
+
+# ---- real model outputs ---------------------------------------------------------------------
+def warp(rgb, rect_px, size, replicate):
+    """ImageToTensor as MediaPipe does it on the CPU (keep_aspect_ratio, boxPoints ->
+    warpPerspective INTER_LINEAR on the 8-bit image, then /255); returns the tensor and the
+    letterbox [l, t, r, b]."""
+    import cv2
+    cx, cy, w, h, rot = rect_px
+    if h / w < 1:
+        pad, h = (0.0, (1 - h / w) / 2, 0.0, (1 - h / w) / 2), w
+    else:
+        pad, w = ((1 - w / h) / 2, 0.0, (1 - w / h) / 2, 0.0), h
+    src = cv2.boxPoints(((cx, cy), (w, h), rot * 180 / np.pi)).astype(np.float32)
+    dst = np.array([[0, size], [0, 0], [size, 0], [size, size]], np.float32)
+    m = cv2.getPerspectiveTransform(src, dst)
+    out = cv2.warpPerspective(rgb, m, (size, size), flags=cv2.INTER_LINEAR,
+                              borderMode=cv2.BORDER_REPLICATE if replicate else cv2.BORDER_CONSTANT)
+    return out.astype(np.float32) / np.float32(255), pad
+
+
+def real_model_cases():
+    """Raw outputs of the real models (run by the independent tfjs-tflite runner of
+    tests/py/tflite_runner.py) on the photos in tests/data/hands/, or on two synthetic frames
+    when there are none: palm outputs as they are and with the logits shifted so that the 40 best
+    anchors pass (real box geometry for NMS even where nothing is a hand), and landmark outputs on
+    crops at the reference's palm ROIs or at a rotated centre square."""
+    try:
+        import tflite_runner
+    except ImportError:
+        print("note: tests/py/tflite_runner.py absent: no real model outputs compared")
+        return [], []
+    ok, why = tflite_runner.available()
+    if not ok:
+        print("note: the tfjs-tflite runner is not installed (" + why + "): no real model outputs")
+        return [], []
+    models = os.environ.get("HAPTIC_MODELS") or os.path.expanduser("~/.cache/haptic-vk/models")
+    palm_model = os.path.join(models, "palm_detection_full.tflite")
+    lm_model = os.path.join(models, "hand_landmark_full.tflite")
+    if not (os.path.exists(palm_model) and os.path.exists(lm_model)):
+        print("note: no models in " + models + " (tools/fetch_models.sh): no real model outputs")
+        return [], []
+    import cv2
+    photos = sorted(glob.glob(os.path.join(here, "..", "data", "hands", "*.jpg")) +
+                    glob.glob(os.path.join(here, "..", "data", "hands", "*.png")))
+    images = [cv2.cvtColor(cv2.imread(p), cv2.COLOR_BGR2RGB) for p in photos]
+    if not images:
+        g = np.random.default_rng(SEED + 1)
+        yy, xx = np.mgrid[0:360, 0:480]
+        for k in range(2):
+            base = np.stack([xx * 0.4 + 40 * k, yy * 0.5, (xx + yy) * 0.2], 2) + g.normal(0, 20, (360, 480, 3))
+            images.append(np.clip(base, 0, 255).astype(np.uint8))
+    print("real model outputs on %d %s" % (len(images), "photos" if photos else "synthetic frames"))
+    palm_in, pads = [], []
+    for im in images:
+        H, W = im.shape[:2]
+        x, pad = warp(im, (W / 2, H / 2, W, H, 0.0), 192, False)
+        palm_in.append(x)
+        pads.append(pad)
+    po = tflite_runner.run(palm_model, np.stack(palm_in))
+    palm_cases, crops, crop_rects, sizes = [], [], [], []
+    for i, im in enumerate(images):
+        H, W = im.shape[:2]
+        reg = po["Identity"][i].reshape(2016, 18).astype(np.float32)
+        logits = po["Identity_1"][i].reshape(2016).astype(np.float32)
+        palm_cases.append((reg, logits, pads[i], (W, H)))
+        shifted = (logits - np.sort(logits)[-40] + 1e-3).astype(np.float32)
+        palm_cases.append((reg, shifted, pads[i], (W, H)))
+        dets = mp.unletterbox_detections(mp.weighted_nms(mp.decode(reg, logits)), pads[i])
+        rects = [mp.palm_rect(d, W, H) for d in dets[:2]]
+        if not rects:
+            side = 0.5 * min(W, H)
+            rects = [np.array([0.5, 0.5, side / W, side / H, 0.4])]
+        for r in rects:
+            x, _ = warp(im, (r[0] * W, r[1] * H, r[2] * W, r[3] * H, r[4]), 224, True)
+            crops.append(x)
+            crop_rects.append(np.asarray(r, np.float32))
+            sizes.append((W, H))
+    lo = tflite_runner.run(lm_model, np.stack(crops))
+    lm = []
+    for j in range(len(crops)):
+        lm.append((lo["Identity"][j].reshape(63).astype(np.float32),
+                   lo["Identity_3"][j].reshape(63).astype(np.float32), crop_rects[j],
+                   (0.0, 0.0, 0.0, 0.0), sizes[j]))
+    return palm_cases, lm
+
+
+real_palm, real_lm = real_model_cases()
+n_real_palm, n_real_lm = len(real_palm), len(real_lm)
+cases += real_palm
+lm_cases += real_lm
 
 inputs = {
     "palm_regressors": np.stack([c[0] for c in cases]),
