@@ -7,7 +7,8 @@ landmarks, the rotated world landmarks and the next ROIs.
 Tolerance 1e-5 (absolute, on coordinates normalised to [0, 1] and on radians): the C++ computes
 in float32 as MediaPipe does, the reference in float64. A float32 sum of at most a few dozen
 weighted terms of size <= 2 and one trig call err by well under 1e-6; the margin covers the ROI
-transforms' x2.6 scaling of those errors. If tests/data/hands/palm_raw_*.npz exist (real palm
+transforms' x2.6 scaling of those errors and the rotation of random palms whose keypoints 0 and 2
+nearly coincide (atan2 of a difference of float32 pixels: seen up to 7e-6 rad). If tests/data/hands/palm_raw_*.npz exist (real palm
 outputs recorded with tests/py/tflite_runner.py), they are compared too."""
 import glob
 import os
