@@ -34,7 +34,9 @@ Letterbox pad_roi_to_square(PixelRoi& roi) {
 Letterbox image_to_tensor(const cv::Mat& rgb, PixelRoi roi, int size, Border border, float* out) {
   if (rgb.type() != CV_8UC3 || rgb.empty())
     throw std::invalid_argument("image_to_tensor: expected a non-empty 8-bit 3-channel RGB frame");
-  if (!(roi.w > 0) || !(roi.h > 0) || !std::isfinite(roi.w * roi.h * roi.cx * roi.cy * roi.rot))
+  const bool finite = std::isfinite(roi.w) && std::isfinite(roi.h) && std::isfinite(roi.cx) &&
+                      std::isfinite(roi.cy) && std::isfinite(roi.rot);
+  if (!(roi.w > 0) || !(roi.h > 0) || !finite)
     throw std::invalid_argument("image_to_tensor: ROI of size " + std::to_string(roi.w) + "x" +
                                 std::to_string(roi.h) + " is not a positive finite rectangle");
   const Letterbox pad = pad_roi_to_square(roi);
