@@ -20,3 +20,7 @@ list(REMOVE_ITEM HAPTIC_MODEL_SRC "${CMAKE_CURRENT_SOURCE_DIR}/config.cpp"
      "${CMAKE_CURRENT_SOURCE_DIR}/network_io.cpp")
 add_library(haptic_model STATIC ${HAPTIC_MODEL_SRC})
 target_link_libraries(haptic_model PUBLIC haptic_ref haptic_engine haptic_kernels)
+
+# SHA-256 (model/io/sha256.cpp) from OpenSSL's libcrypto, which libzip already brings in.
+find_package(OpenSSL REQUIRED COMPONENTS Crypto)
+target_link_libraries(haptic_formats PRIVATE OpenSSL::Crypto)

@@ -1,16 +1,23 @@
 #!/usr/bin/env bash
-# Installs the Debian packages haptic-vk needs (only those missing) and builds it in ./build.
+# Installs the Debian packages haptic-vk needs (only those missing), fetches the MediaPipe Hands
+# models into the user's cache, installs the independent TFLite runner the detector tests compare
+# against, and builds haptic-vk in ./build.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 mapfile -t pkgs < <(grep -v '^#' tools/packages.txt | sed '/^$/d')
 missing=()
 for p in "${pkgs[@]}"; do
-  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" && continue
+  # npm may come inside another packaging of nodejs (NodeSource's nodejs Provides and Conflicts
+  # with Debian's npm): an npm already on PATH is used as it is rather than replaced.
+  [[ "$p" == npm ]] && command -v npm >/dev/null && continue
+  missing+=("$p")
 done
 if ((${#missing[@]})); then
   sudo=""; [[ $(id -u) -ne 0 ]] && sudo="sudo"
   $sudo apt-get update -qq
   DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
+tools/fetch_models.sh
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build -j"$(nproc)"

@@ -1,0 +1,92 @@
+#include "model/io/detector_models.h"
+
+#include "model/io/array.h"
+#include "model/io/sha256.h"
+
+#include <array>
+#include <cstdlib>
+#include <filesystem>
+#include <stdexcept>
+#include <system_error>
+
+namespace fs = std::filesystem;
+
+namespace haptic {
+
+namespace {
+
+// From tools/fetch_models.sh (tests/test_detector_models.cpp checks the two tables agree).
+constexpr std::array<DetectorModelFile, 4> kFiles{{
+    {"palm_detection_full.tflite", 2341280,
+     "2f25e740121983f68ffc05f99991d524dc0ea812134f6316a26125816941ee85"},
+    {"palm_detection_lite.tflite", 1985440,
+     "e9a4aaddf90dda56a87235303cf00e4c2d3fb28725f68fd88772997dac905c18"},
+    {"hand_landmark_full.tflite", 5478688,
+     "8c026882c9ec059ce0f8e75266bee5a9a23c341a40e0000df755374d3d1b9b68"},
+    {"hand_landmark_lite.tflite", 2071408,
+     "d7fde8ac11f8ce03f8663775bfc323f4fc9f2a38062b4f4efa142874ef5b2a48"},
+}};
+
+std::string env(const char* name) {
+  const char* v = std::getenv(name);
+  return v ? v : "";
+}
+
+struct Resolved {
+  std::string dir;
+  std::string source;     // which rule chose it, for the error message
+  std::string fetch_cmd;  // the command that fills exactly this folder
+};
+
+Resolved resolve(const std::string& override_dir) {
+  if (!override_dir.empty())
+    return {override_dir, "--detector-models", "tools/fetch_models.sh " + override_dir};
+  if (std::string e = env("HAPTIC_MODELS"); !e.empty())
+    return {e, "HAPTIC_MODELS", "HAPTIC_MODELS=" + e + " tools/fetch_models.sh"};
+  std::string cache = env("XDG_CACHE_HOME");
+  if (cache.empty()) {
+    std::string home = env("HOME");
+    if (home.empty())
+      throw InputError("detector models: no folder to look in (no --detector-models DIR, and "
+                       "neither HAPTIC_MODELS, XDG_CACHE_HOME nor HOME is set)");
+    cache = (fs::path(home) / ".cache").string();
+  }
+  return {(fs::path(cache) / "haptic-vk" / "models").string(), "the user's cache",
+          "tools/fetch_models.sh"};
+}
+
+const DetectorModelFile& find(const std::string& name) {
+  for (const DetectorModelFile& f : kFiles)
+    if (name == f.name || name + ".tflite" == f.name) return f;
+  std::string known;
+  for (const DetectorModelFile& f : kFiles) known += std::string(known.empty() ? "" : ", ") + f.name;
+  throw std::invalid_argument("detector model '" + name + "' is not one of " + known);
+}
+
+}  // namespace
+
+std::span<const DetectorModelFile> detector_model_files() { return kFiles; }
+
+std::string detector_models_dir(const std::string& override_dir) { return resolve(override_dir).dir; }
+
+std::string detector_model_path(const std::string& name, const std::string& override_dir) {
+  const DetectorModelFile& want = find(name);
+  const Resolved r = resolve(override_dir);
+  const std::string path = (fs::path(r.dir) / want.name).string();
+  const std::string fix = " (folder from " + r.source + "); run " + r.fetch_cmd +
+                          " to fetch the MediaPipe Hands models";
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) throw InputError(path + ": detector model missing" + fix);
+  const uintmax_t size = fs::file_size(path, ec);
+  if (ec) throw InputError(path + ": cannot read the detector model's size: " + ec.message() + fix);
+  if (size != want.bytes)
+    throw InputError(path + ": detector model is " + std::to_string(size) + " bytes, expected " +
+                     std::to_string(want.bytes) + fix);
+  const std::string got = sha256_file_hex(path);
+  if (got != want.sha256)
+    throw InputError(path + ": detector model has SHA-256 " + got + ", expected " + want.sha256 +
+                     fix);
+  return path;
+}
+
+}  // namespace haptic
