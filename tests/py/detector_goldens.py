@@ -148,6 +148,17 @@ def image_to_tensor(rgb, rect, size, border_zero):
     return out.astype(np.float32) / 255.0, (pad_x, pad_y, pad_x, pad_y)
 
 
+def landmarks_to_image(landmarks, roi):
+    """Landmark model output [63] (x, y, z in 224-px crop units) -> [21,3] image pixels, for a
+    crop made by image_to_tensor(rgb, roi, 224, ...): the inverse of its map (z scaled like x)."""
+    cx, cy, w, h, rot = roi
+    p = np.asarray(landmarks, np.float64).reshape(21, 3)
+    u, v = p[:, 0] / LM_SIZE - 0.5, p[:, 1] / LM_SIZE - 0.5
+    c, s = math.cos(rot), math.sin(rot)
+    return np.stack([cx + c * u * w - s * v * h, cy + s * u * w + c * v * h,
+                     p[:, 2] / LM_SIZE * w], -1)
+
+
 def palm_input(rgb):
     h, w = rgb.shape[:2]
     return image_to_tensor(rgb, (w / 2.0, h / 2.0, float(w), float(h), 0.0), PALM_SIZE, True)
