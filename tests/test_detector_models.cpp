@@ -4,6 +4,7 @@
 // tools/fetch_models.sh, and the real models when they have been fetched.
 #include "model/io/detector_models.h"
 #include "model/io/sha256.h"
+#include "tests/detector_goldens.h"
 #include "tests/testutil.h"
 
 #include <gtest/gtest.h>
@@ -153,4 +154,29 @@ TEST(DetectorModels, FetchedModelsVerify) {
       GTEST_SKIP() << "models not fetched into " << dir << " (tools/fetch_models.sh)";
   for (const DetectorModelFile& f : detector_model_files())
     EXPECT_EQ(detector_model_path(f.name), (fs::path(dir) / f.name).string());
+}
+
+// The golden records other tests compare against load in C++ with the shapes the models have,
+// one label per row, the real photos first and the synthetic patterns last.
+TEST(DetectorGoldens, LoadInCpp) {
+  for (const std::string model : {"palm_detection_full", "hand_landmark_full"}) {
+    SCOPED_TRACE(model);
+    HAPTIC_REQUIRE_DETECTOR_GOLDENS(g, model);
+    const bool palm = model.starts_with("palm");
+    const int64_t s = palm ? 192 : 224;
+    const Array& x = require(g.arrays, "input", DType::F32, {-1, s, s, 3}, g.path);
+    const int64_t n = x.shape[0];
+    EXPECT_EQ(int64_t(g.labels.size()), n);
+    EXPECT_TRUE(g.labels.front().starts_with("photo:hands.jpg")) << g.labels.front();
+    EXPECT_EQ(g.labels.back(), "synthetic:zeros");
+    if (palm) {
+      require(g.arrays, "Identity", DType::F32, {n, 2016, 18}, g.path);
+      require(g.arrays, "Identity_1", DType::F32, {n, 2016, 1}, g.path);
+      require(g.arrays, "letterbox", DType::F32, {n, 4}, g.path);
+    } else {
+      for (const char* k : {"Identity", "Identity_3"}) require(g.arrays, k, DType::F32, {n, 63}, g.path);
+      for (const char* k : {"Identity_1", "Identity_2"}) require(g.arrays, k, DType::F32, {n, 1}, g.path);
+      require(g.arrays, "roi", DType::F32, {n, 5}, g.path);
+    }
+  }
 }

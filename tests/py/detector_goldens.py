@@ -11,8 +11,9 @@ generated here is committed.
     g["letterbox"]  [N,4]  (palm) l,t,r,b padding fractions, 0 for synthetic rows
     g["roi"]        [N,5]  (landmark) cx,cy,w,h (pixels of the source image), rotation (rad);
                            NaN for synthetic rows
-    dg.save(out_dir)  # out_dir/<model>.npz (numeric arrays only, readable by model/io/npz)
-                      # and out_dir/<model>.json (labels, sources, per-run ms)
+    dg.save(out_dir)  # out_dir/<model>.npz: the float32 arrays above + "labels_json" (a 0-d
+                      # string, JSON list), readable by model/io/npz (read_npz,
+                      # read_npz_strings); out_dir/<model>.json: labels, per-run ms, shapes
 
     python3 tests/py/detector_goldens.py --out DIR [--models DIR] [--model NAME ...]
 
@@ -302,7 +303,9 @@ def save(out_dir, names=MODELS, models=""):
         arrays = {k: v for k, v in g.items() if isinstance(v, np.ndarray)}
         tmp = out_dir / f".{name}.npz.partial"
         with open(tmp, "wb") as f:
-            np.savez(f, **arrays)
+            # labels as one 0-d unicode member holding a JSON list (model/io/npz's
+            # read_npz_strings reads it; read_npz skips it)
+            np.savez(f, labels_json=np.array(json.dumps(g["labels"])), **arrays)
         os.replace(tmp, out_dir / f"{name}.npz")
         meta = {"model": name, "sha256": MODEL_FILES[name][1], "labels": g["labels"],
                 "runner": "@tensorflow/tfjs-tflite 0.0.1-alpha.10, 1 thread",
