@@ -88,7 +88,9 @@ def run_timed(model_path, inputs, on_missing="policy", timeout=900):
 
     Returns (outputs, info): outputs maps each output name to a float32 array [N, ...] (the
     model's batch-1 output shape with the 1 replaced by N); info is the runner's report
-    {"inputs": [[name, shape]], "outputs": [[name, shape]], "load_ms": float, "ms": [N floats]}.
+    {"inputs": [[name, shape]], "outputs": [[name, shape]], "load_ms": float, "ms": [N floats],
+    "cpu_ms": [N floats]} (wall and CPU time of each run; the first run includes XNNPACK's
+    one-time setup, several hundred ms).
     on_missing: "policy" (CI fail / local skip, see the module doc) or "raise" (RunnerMissing).
     Raises ValueError for inputs that do not fit the model, RuntimeError when the runner fails.
     """
@@ -156,8 +158,9 @@ def _time_models(argv):
         size = detector_goldens.INPUT_SIZE[name]
         x = rng.random((a.reps + 2, size, size, 3), dtype=np.float32)
         _, info = run_timed(path, x)
-        ms = np.array(info["ms"][2:])
-        print(f"{name:28s} median {np.median(ms):7.1f} ms  min {ms.min():7.1f} ms  "
+        ms, cpu = np.array(info["ms"][2:]), np.array(info["cpu_ms"][2:])
+        print(f"{name:22s} wall median {np.median(ms):6.1f} ms  min {ms.min():6.1f} ms | "
+              f"CPU median {np.median(cpu):6.1f} ms  min {cpu.min():6.1f} ms  "
               f"({len(ms)} runs, 1 thread, load {info['load_ms']:.0f} ms)")
 
 

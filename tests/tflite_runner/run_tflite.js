@@ -9,7 +9,10 @@
 // shape (NHWC, batch 1). The model is loaded once and run on each; OUT_DIR/<output name>.f32
 // receives the COUNT results of that output back to back. COUNT 0 only loads the model and
 // reports its signature. The last stdout line is JSON:
-//   {"inputs": [[name, shape]], "outputs": [[name, shape]], "load_ms": x, "ms": [per run]}
+//   {"inputs": [[name, shape]], "outputs": [[name, shape]], "load_ms": x, "ms": [per run],
+//    "cpu_ms": [per run]}
+// ms is wall time of predict + reading the outputs back; cpu_ms the process's CPU time over the
+// same span (one thread, so on a busy machine it is the better measure of the work itself).
 // Any failure: a message on stderr and exit status 1.
 'use strict';
 const fs = require('fs');
@@ -80,7 +83,7 @@ async function main() {
 
   const inShape = inputs[0][1];
   const inNumel = numel(inShape);
-  const ms = [];
+  const ms = [], cpuMs = [];
   if (count > 0) {
     const raw = fs.readFileSync(inputsPath);
     if (raw.byteLength !== count * inNumel * 4)
@@ -92,10 +95,13 @@ async function main() {
     for (let i = 0; i < count; i++) {
       const x = tf.tensor(all.subarray(i * inNumel, (i + 1) * inNumel), inShape, 'float32');
       const ta = process.hrtime.bigint();
+      const ca = process.cpuUsage();
       const y = model.predict(x);
       // A single-output model returns the tensor itself, a multi-output one a name -> tensor map.
       const data = outputs.map(([name]) => (y instanceof tf.Tensor ? y : y[name]).dataSync());
       ms.push(Number(process.hrtime.bigint() - ta) / 1e6);
+      const cu = process.cpuUsage(ca);
+      cpuMs.push((cu.user + cu.system) / 1e3);
       data.forEach((d, k) => {
         if (d.length !== numel(outputs[k][1]))
           fail(`output ${outputs[k][0]}: ${d.length} values, expected [${outputs[k][1]}]`);
@@ -105,7 +111,7 @@ async function main() {
     }
     sinks.forEach(fd => fs.closeSync(fd));
   }
-  console.log(JSON.stringify({inputs, outputs, load_ms: loadMs, ms}));
+  console.log(JSON.stringify({inputs, outputs, load_ms: loadMs, ms, cpu_ms: cpuMs}));
 }
 
 main().catch(e => fail(e && e.stack || String(e)));
