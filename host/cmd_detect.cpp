@@ -1,18 +1,12 @@
 // `haptic detect`: hands found, tracked and keypointed on a video with MediaPipe Hands (the
 // palm detector and the landmark model, run by the engine), written as the boxes `haptic run`
 // reads and the keypoints `haptic refine` fits (host/detect/).
-//
-// The models come from the TFLite graph executor (model/detector/); until that lands the
-// command is not built, so the program builds without it.
-#if __has_include("model/detector/hand_models_graph.h")
 #include "host/command.h"
 #include "host/detect/detect_video.h"
 #include "model/detector/hand_models_graph.h"
 #include "model/io/array.h"
 
 #include <cstdio>
-#include <cstdlib>
-#include <filesystem>
 #include <memory>
 #include <string>
 
@@ -33,30 +27,29 @@ keeps it). The models: palm_detection_<model>.tflite and hand_landmark_<model>.t
 --detector-models, else $HAPTIC_MODELS, else ~/.cache/haptic-vk/models (tools/fetch_models.sh).
 )";
 
-std::string models_dir(const std::string& given) {
-  if (!given.empty()) return given;
-  if (const char* env = std::getenv("HAPTIC_MODELS"); env && *env) return env;
-  const char* home = std::getenv("HOME");
-  return (std::filesystem::path(home ? home : ".") / ".cache" / "haptic-vk" / "models").string();
-}
-
 struct Opts {
   std::string video, out, backend = "auto", model = "full", models;
-  int max_hands = 2;
+  int max_hands = 2, device = -1;
   bool no_videos = false, quiet = false;
 };
 
-void run_detect(const Opts& o) {
+void run_detect(Opts o) {
   if (o.max_hands < 1) throw InputError("--max-hands: expected at least 1, got " + std::to_string(o.max_hands));
-  auto models = detect::make_hand_models(o.backend, o.model, models_dir(o.models));
+  detect::HandModelsOptions mo;
+  mo.backend = o.backend == "vulkan" ? detect::GraphBackend::Vulkan : detect::GraphBackend::Cpu;
+  mo.model = o.model;
+  mo.models_dir = o.models;
+  mo.landmark_batch = o.max_hands;
+  if (o.device >= 0) mo.device.device_index = o.device;
+  auto models = detect::make_hand_models(mo);
   detect::DetectOptions opt;
   opt.tracker.max_hands = o.max_hands;
   opt.video = !o.no_videos;
   opt.quiet = o.quiet;
   const detect::DetectResult r = detect::detect_video(o.video, o.out, *models, opt);
-  std::printf("%lld frames, palm detection on %lld, %lld hands found in %d tracks, %.1f ms/frame\n",
+  std::printf("%lld frames, palm detection on %lld, %lld hands found in %d tracks, %.1f ms/frame on %s\n",
               (long long)r.frames, (long long)r.palm_frames, (long long)r.hand_frames, r.tracks,
-              r.track_ms / double(r.frames));
+              r.track_ms / double(r.frames), detect::hand_models_device(*models).c_str());
   for (const detect::SideTrack& t : r.sides) {
     int n = 0;
     for (const auto& b : t.boxes) n += b.has_value();
@@ -74,16 +67,16 @@ const Command kDetect("detect", [](CLI::App& app) {
   c->add_option("--backend", o->backend, "auto, vulkan or cpu")
       ->check(CLI::IsMember({"auto", "vulkan", "cpu"}))
       ->capture_default_str();
+  c->add_option("--device", o->device, "Vulkan device index (haptic devices)");
   c->add_option("--max-hands", o->max_hands, "hands tracked at most")->capture_default_str();
   c->add_option("--model", o->model, "full or lite MediaPipe models")
       ->check(CLI::IsMember({"full", "lite"}))
       ->capture_default_str();
   c->add_flag("--no-videos", o->no_videos, "do not write detect.mp4");
-  c->add_option("--detector-models", o->models, "folder with the four .tflite files");
+  c->add_option("--detector-models", o->models, "folder with the four .tflite files (default: $HAPTIC_MODELS, else ~/.cache/haptic-vk/models)");
   c->add_flag("--quiet", o->quiet, "no progress line");
   c->callback([o] { run_detect(*o); });
 });
 
 }  // namespace
 }  // namespace haptic
-#endif
