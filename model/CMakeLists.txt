@@ -1,6 +1,7 @@
 # Three layers, each its own library:
 #   haptic_formats  file formats, weights, configuration, the hand-model data (no Eigen, no Vulkan)
 #   haptic_ref      the CPU reference path (Eigen only, on top of the formats)
+#   haptic_detector the detector graphs' plan and CPU executor (on haptic_ref; no Vulkan)
 #   haptic_model    the network and MANO on Vulkan (engine + kernels), checked against haptic_ref
 file(GLOB HAPTIC_FORMATS_SRC CONFIGURE_DEPENDS io/*.cpp mano/*.cpp)
 add_library(haptic_formats STATIC config.cpp network_io.cpp ${HAPTIC_FORMATS_SRC})
@@ -15,8 +16,11 @@ pkg_check_modules(OPENBLAS REQUIRED IMPORTED_TARGET openblas)
 target_link_libraries(haptic_ref PUBLIC haptic_formats Eigen3::Eigen OpenMP::OpenMP_CXX
                       PRIVATE PkgConfig::OPENBLAS)
 
+add_library(haptic_detector STATIC detector/graph_plan.cpp)
+target_link_libraries(haptic_detector PUBLIC haptic_ref)
+
 file(GLOB HAPTIC_MODEL_SRC CONFIGURE_DEPENDS *.cpp ops/*.cpp)
 list(REMOVE_ITEM HAPTIC_MODEL_SRC "${CMAKE_CURRENT_SOURCE_DIR}/config.cpp"
      "${CMAKE_CURRENT_SOURCE_DIR}/network_io.cpp")
 add_library(haptic_model STATIC ${HAPTIC_MODEL_SRC})
-target_link_libraries(haptic_model PUBLIC haptic_ref haptic_engine haptic_kernels)
+target_link_libraries(haptic_model PUBLIC haptic_ref haptic_detector haptic_engine haptic_kernels)
