@@ -138,6 +138,8 @@ void expect_disjoint_live_buffers(const GraphPlan& p) {
   for (size_t a = 0; a < p.tensors.size(); ++a)
     for (size_t b = a + 1; b < p.tensors.size(); ++b) {
       if (last[a] < -1 || last[b] < -1) continue;
+      EXPECT_EQ(p.tensors[a].storage, int(a));
+      EXPECT_EQ(p.tensors[b].storage, int(b));
       const bool together = first[a] <= last[b] && first[b] <= last[a];
       if (!together) continue;
       const auto& ta = p.tensors[a];
@@ -181,6 +183,27 @@ TEST(GraphPlan, PalmLikeShapesForABatch) {
   for (const auto& t : p.tensors)
     if (t.activation && t.storage >= 0) all += t.count;
   EXPECT_LT(p.arena_floats, all);
+}
+
+TEST(GraphPlan, FusedEpilogues) {
+  const auto m = palm_like();
+  const GraphPlan p = detector::plan_graph(m, 2, {.fuse = true});
+  // Stem conv + PRELU, and 1x1 conv + ADD(skip) + PRELU, each become one step: 14 - 3 = 11.
+  ASSERT_EQ(p.steps.size(), m.ops.size() - 3);
+  EXPECT_EQ(p.steps[0].prelu, m.ops[1].inputs[1]);
+  EXPECT_EQ(p.steps[0].output, m.ops[1].outputs[0]);
+  EXPECT_EQ(p.steps[0].folded_ops, (std::vector<int>{1}));
+  const auto& blk = p.steps[2];  // dw is step 1, the 1x1 conv step 2
+  EXPECT_EQ(blk.op, 3);
+  EXPECT_EQ(blk.residual, m.ops[1].outputs[0]);
+  EXPECT_EQ(blk.prelu, m.ops[5].inputs[1]);
+  EXPECT_EQ(blk.output, m.ops[5].outputs[0]);
+  EXPECT_EQ(blk.folded_ops, (std::vector<int>{4, 5}));
+  // The folded intermediates have no buffer; what remains never overlaps while alive.
+  EXPECT_EQ(p.tensor(m.ops[3].outputs[0]).storage, -1);
+  EXPECT_EQ(p.tensor(m.ops[4].outputs[0]).storage, -1);
+  expect_disjoint_live_buffers(p);
+  EXPECT_LE(p.arena_floats, detector::plan_graph(m, 2).arena_floats);
 }
 
 TEST(GraphPlan, LandmarkLikeHead) {

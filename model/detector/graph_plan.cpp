@@ -45,7 +45,7 @@ class Planner {
     }
   }
 
-  GraphPlan run() {
+  GraphPlan run(const PlanOptions& opt) {
     if (m_.inputs.size() != 1)
       fail_file("expected 1 graph input, the file has " + std::to_string(m_.inputs.size()));
     p_.input = m_.inputs[0];
@@ -62,6 +62,7 @@ class Planner {
       p_.tensors[size_t(o)].graph_output = true;
       p_.outputs.push_back(o);
     }
+    if (opt.fuse) fuse();
     plan_arena();
     return std::move(p_);
   }
@@ -384,6 +385,61 @@ class Planner {
     push(std::move(s));
   }
 
+  // Whether tensor t is read by exactly one step, step `by`, and is no graph output.
+  bool only_reader(int t, int by) const {
+    const TensorPlan& tp = p_.tensors[size_t(t)];
+    return !tp.graph_output && tp.consumers.size() == 1 && tp.consumers[0] == by;
+  }
+
+  // Folds ADD and PRELU into the epilogue of the conv / depthwise / FC that feeds them, then
+  // renumbers the steps and their tensors' producers and consumers.
+  void fuse() {
+    std::vector<bool> gone(p_.steps.size(), false);
+    for (size_t k = 0; k < p_.steps.size(); ++k) {
+      Step& s = p_.steps[k];
+      if (gone[k] || (s.type != OpType::Conv2D && s.type != OpType::DepthwiseConv2D &&
+                      s.type != OpType::FullyConnected))
+        continue;
+      auto next_reader = [&](int t) {
+        const auto& c = p_.tensors[size_t(t)].consumers;
+        return c.size() == 1 ? c[0] : -1;
+      };
+      int r = next_reader(s.output);
+      if (r >= 0 && !gone[size_t(r)] && only_reader(s.output, r) && p_.steps[size_t(r)].type == OpType::Add) {
+        const Step& a = p_.steps[size_t(r)];
+        const int other = a.inputs[0] == s.output ? a.inputs[1] : a.inputs[0];
+        const int prod = p_.tensors[size_t(other)].producer;
+        // The residual must exist when this step runs, and differ from the conv's output.
+        if (other != s.output && prod < int(k)) {
+          s.residual = other;
+          s.inputs.push_back(other);
+          s.post_act = a.act;
+          s.folded_ops.push_back(a.op);
+          s.output = a.output;
+          gone[size_t(r)] = true;
+        }
+      }
+      r = next_reader(s.output);
+      if (r >= 0 && !gone[size_t(r)] && only_reader(s.output, r) && p_.steps[size_t(r)].type == OpType::PRelu) {
+        const Step& pr = p_.steps[size_t(r)];
+        s.prelu = pr.weights;
+        s.folded_ops.push_back(pr.op);
+        s.output = pr.output;
+        gone[size_t(r)] = true;
+      }
+    }
+    std::vector<Step> kept;
+    for (size_t k = 0; k < p_.steps.size(); ++k)
+      if (!gone[k]) kept.push_back(std::move(p_.steps[k]));
+    p_.steps = std::move(kept);
+    for (auto& tp : p_.tensors) tp.producer = -1, tp.consumers.clear();
+    for (size_t k = 0; k < p_.steps.size(); ++k) {
+      for (int i : p_.steps[k].inputs) p_.tensors[size_t(i)].consumers.push_back(int(k));
+      p_.tensors[size_t(p_.steps[k].output)].producer = int(k);
+    }
+    p_.fused = true;
+  }
+
   // Element-wise ops see their tensor as (N·rows, 1, 1, C) with C the last dimension.
   void flat_shape(Step& s, int x) {
     const auto& d = t(x).shape;
@@ -437,8 +493,12 @@ class Planner {
         p_.arena_floats = std::max(p_.arena_floats, at + need);
       }
     }
-    for (auto& tp : p_.tensors)
-      if (tp.activation && tp.storage >= 0 && offset_of.count(tp.storage)) tp.offset = offset_of[tp.storage];
+    // Activations no step touches (the file's unused ones, folded intermediates) get none.
+    for (auto& tp : p_.tensors) {
+      if (!tp.activation || tp.storage < 0) continue;
+      if (offset_of.count(tp.storage)) tp.offset = offset_of[tp.storage];
+      else tp.storage = -1;
+    }
   }
 };
 
@@ -455,6 +515,8 @@ long long GraphPlan::macs() const {
   return s;
 }
 
-GraphPlan plan_graph(const tflite::Model& m, int batch) { return Planner(m, batch).run(); }
+GraphPlan plan_graph(const tflite::Model& m, int batch, PlanOptions opt) {
+  return Planner(m, batch).run(opt);
+}
 
 }  // namespace haptic::detector

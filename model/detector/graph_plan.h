@@ -26,7 +26,7 @@ struct TensorPlan {
   bool activation = false;
   size_t offset = 0;      // activations: where the data starts in the arena
   int storage = -1;       // activations: the tensor whose buffer this one uses (itself, or the
-                          // input a RESHAPE views)
+                          // input a RESHAPE views); -1 where no step touches it
   int producer = -1;      // the step that writes it; -1 for constants and graph inputs
   std::vector<int> consumers;  // the steps that read it, in order
   bool graph_output = false;
@@ -51,6 +51,20 @@ struct Step {
   std::vector<size_t> concat_inner;        // inner extent (the axis folded in)
   bool is_view = false;                    // RESHAPE: nothing to compute, output aliases input
   long long macs = 0;                      // multiply-adds of the step (conv, dw, FC)
+
+  // Epilogue fusion (PlanOptions::fuse; CONV_2D, DEPTHWISE_CONV_2D, FULLY_CONNECTED only):
+  //   y = prelu(post_act(act(conv + bias) + residual))
+  // where a following ADD (the conv's only reader, its other input computed before this
+  // step) and a following PRELU (the only reader of what precedes it) were folded in.
+  // `output` is then the last folded op's output; the folded ops' own steps are gone.
+  int residual = -1;                                       // ADD's other input (in `inputs`)
+  tflite::Activation post_act = tflite::Activation::None;  // the folded ADD's activation
+  int prelu = -1;                                          // the folded PRELU's alpha
+  std::vector<int> folded_ops;                             // their indices in Model::ops
+};
+
+struct PlanOptions {
+  bool fuse = false;  // fold ADD / PRELU into the producing conv's epilogue (see Step)
 };
 
 struct GraphPlan {
@@ -61,6 +75,7 @@ struct GraphPlan {
   int input = -1;                   // the graph's single input tensor
   std::vector<int> outputs;         // the graph's outputs, in the file's order
   size_t arena_floats = 0;
+  bool fused = false;
 
   const TensorPlan& tensor(int i) const { return tensors.at(size_t(i)); }
   long long macs() const;  // multiply-adds of one pass over the batch
@@ -69,7 +84,8 @@ struct GraphPlan {
 // Plans `m` for `batch` images. Throws InputError naming the file (m.where), the operator's
 // index and type and what was expected when an operator's inputs or outputs do not have the
 // shapes the operator implies, or when the graph uses something the ops do not support.
-GraphPlan plan_graph(const tflite::Model& m, int batch);
+// With opt.fuse the arena is planned for the fused steps (a folded intermediate gets no buffer).
+GraphPlan plan_graph(const tflite::Model& m, int batch, PlanOptions opt = {});
 
 // "op 12 (CONV_2D)" for messages.
 std::string op_label(const tflite::Model& m, int op);
