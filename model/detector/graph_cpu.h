@@ -1,0 +1,52 @@
+#pragma once
+// The CPU backend of the detector graphs: a GraphPlan executed step by step over its arena.
+// Two paths over the same plan semantics:
+//   Plain  the unfused plan, each step by the plain operators of model/ref/conv_ref.h (the
+//          twin the fast path and the Vulkan kernels are tested against);
+//   Fast   the fused plan: 1x1 convolutions as one GEMM over all pixels (model/ref/gemm.h),
+//          other full convolutions as im2col + GEMM, depthwise convolutions direct and
+//          vectorised along channels, bias / activation / residual ADD / PReLU applied in one
+//          epilogue pass; OpenMP over rows (OMP_NUM_THREADS threads).
+// Weights are widened from fp16 once, at construction; the model may be dropped afterwards.
+#include "model/detector/graph_plan.h"
+#include "model/io/tflite.h"
+
+#include <span>
+#include <vector>
+
+namespace haptic::detector {
+
+enum class CpuPath { Plain, Fast };
+
+class GraphCpu {
+ public:
+  GraphCpu(const tflite::Model& m, int batch, CpuPath path = CpuPath::Fast);
+
+  const GraphPlan& plan() const { return plan_; }
+  int batch() const { return plan_.batch; }
+  CpuPath path() const { return path_; }
+  // Elements of the graph input for the whole batch (N·H·W·C, NHWC).
+  size_t input_size() const;
+
+  // Runs the graph on `input` (input_size() floats). Outputs stay valid until the next run.
+  void run(const float* input);
+  int output_count() const { return int(plan_.outputs.size()); }
+  // Graph output k (the file's order), all images: dims with the batch first.
+  std::span<const float> output(int k) const;
+  const std::vector<int>& output_dims(int k) const;
+
+ private:
+  struct Consts {
+    std::vector<float> w, b, alpha;  // widened weights, bias, PReLU alpha
+  };
+  void run_plain(const Step& s, const Consts& c);
+  void run_fast(const Step& s, const Consts& c);
+  float* buf(int tensor) { return arena_.data() + plan_.tensor(tensor).offset; }
+
+  CpuPath path_;
+  GraphPlan plan_;
+  std::vector<Consts> consts_;  // per step
+  std::vector<float> arena_, scratch_;
+};
+
+}  // namespace haptic::detector
