@@ -16,7 +16,8 @@ pkg_check_modules(OPENBLAS REQUIRED IMPORTED_TARGET openblas)
 target_link_libraries(haptic_ref PUBLIC haptic_formats Eigen3::Eigen OpenMP::OpenMP_CXX
                       PRIVATE PkgConfig::OPENBLAS)
 
-add_library(haptic_detector STATIC detector/graph_plan.cpp detector/graph_cpu.cpp)
+add_library(haptic_detector STATIC detector/graph_plan.cpp detector/graph_cpu.cpp
+            detector/gemm_epilogue.cpp)
 target_link_libraries(haptic_detector PUBLIC haptic_ref OpenMP::OpenMP_CXX)
 
 file(GLOB HAPTIC_MODEL_SRC CONFIGURE_DEPENDS *.cpp ops/*.cpp)

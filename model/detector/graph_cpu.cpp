@@ -1,8 +1,9 @@
 #include "model/detector/graph_cpu.h"
 
+#include "model/detector/gemm_epilogue.h"
+
 #include "model/io/array.h"
 #include "model/ref/conv_ref.h"
-#include "model/ref/gemm.h"
 
 #include <algorithm>
 #include <cstring>
@@ -14,46 +15,8 @@ namespace {
 using tflite::Activation;
 using tflite::OpType;
 
-inline float activate(float v, Activation a) {
-  // Branch-free, so the epilogue loops vectorise.
-  if (a == Activation::Relu) return std::max(v, 0.f);
-  if (a == Activation::Relu6) return std::min(std::max(v, 0.f), 6.f);
-  return v;
-}
-
 // Threads only where the work outweighs waking them (a few µs).
 inline bool worth_threads(size_t elems) { return elems > 32768; }
-
-// What a fused step does after its sum: y = prelu(post(act(y + bias) + residual)).
-struct Epilogue {
-  const float* bias = nullptr;
-  Activation act = Activation::None;
-  const float* residual = nullptr;  // same layout as y
-  Activation post = Activation::None;
-  const float* alpha = nullptr;     // per channel
-};
-
-// One row of C channels; the branches on the options are hoisted out of the channel loop.
-inline void epilogue_row(float* y, int C, const Epilogue& e, const float* res) {
-  if (e.bias)
-    for (int c = 0; c < C; ++c) y[c] += e.bias[c];
-  if (e.act != Activation::None)
-    for (int c = 0; c < C; ++c) y[c] = activate(y[c], e.act);
-  if (res)
-    for (int c = 0; c < C; ++c) y[c] += res[c];
-  if (e.post != Activation::None)
-    for (int c = 0; c < C; ++c) y[c] = activate(y[c], e.post);
-  if (e.alpha)
-    for (int c = 0; c < C; ++c) y[c] = y[c] >= 0.f ? y[c] : e.alpha[c] * y[c];
-}
-
-void epilogue_rows(float* y, size_t rows, int C, const Epilogue& e) {
-  if (!e.bias && e.act == Activation::None && !e.residual && e.post == Activation::None && !e.alpha)
-    return;
-#pragma omp parallel for schedule(static) if (worth_threads(rows * size_t(C)))
-  for (long r = 0; r < long(rows); ++r)
-    epilogue_row(y + size_t(r) * C, C, e, e.residual ? e.residual + size_t(r) * C : nullptr);
-}
 
 // Patches of a KH×KW window for every output pixel, (ky, kx, i) fastest-last as the filter
 // (O, KH, KW, I) stores them; padded taps are zeros.
@@ -137,6 +100,10 @@ GraphCpu::GraphCpu(const tflite::Model& m, int batch, CpuPath path)
     else if (s.weights >= 0) c.w = m.tensor(s.weights).values_f32();
     if (s.bias >= 0) c.b = m.tensor(s.bias).values_f32();
     if (s.prelu >= 0) c.alpha = m.tensor(s.prelu).values_f32();
+    if (path_ == CpuPath::Fast && s.type == OpType::Conv2D)
+      c.packed = pack_weights(c.w.data(), s.out.c, s.win.kh * s.win.kw * s.in.c);
+    if (path_ == CpuPath::Fast && s.type == OpType::FullyConnected)
+      c.packed = pack_weights(c.w.data(), s.fc_out, s.fc_in);
     const bool pointwise = s.win.kh == 1 && s.win.kw == 1 && s.win.stride_h == 1 && s.win.stride_w == 1;
     if (s.type == OpType::Conv2D && !pointwise)
       scratch = std::max(scratch, size_t(s.out.n) * s.out.h * s.out.w * s.win.kh * s.win.kw * s.in.c);
@@ -205,15 +172,14 @@ void GraphCpu::run_fast(const Step& s, const Consts& c) {
     case OpType::Conv2D: {
       e.act = s.win.act;
       const size_t M = size_t(s.out.n) * s.out.h * s.out.w;
-      const int K = s.win.kh * s.win.kw * s.in.c, O = s.out.c;
+      const int K = s.win.kh * s.win.kw * s.in.c;
       const bool pointwise = s.win.kh == 1 && s.win.kw == 1 && s.win.stride_h == 1 && s.win.stride_w == 1;
       const float* X = x;
       if (!pointwise) {
         im2col(x, s.in, s.out, s.win, scratch_.data());
         X = scratch_.data();
       }
-      ref::gemm_nt(X, K, c.w.data(), K, y, O, int(M), O, K, 0.f);
-      epilogue_rows(y, M, O, e);
+      gemm_epilogue(X, size_t(K), M, c.packed, y, e);
       break;
     }
     case OpType::DepthwiseConv2D:
@@ -222,8 +188,7 @@ void GraphCpu::run_fast(const Step& s, const Consts& c) {
       break;
     case OpType::FullyConnected:
       e.act = s.act;
-      ref::gemm_nt(x, s.fc_in, c.w.data(), s.fc_in, y, s.fc_out, s.fc_rows, s.fc_out, s.fc_in, 0.f);
-      epilogue_rows(y, size_t(s.fc_rows), s.fc_out, e);
+      gemm_epilogue(x, size_t(s.fc_in), size_t(s.fc_rows), c.packed, y, e);
       break;
     default: run_plain(s, c); break;  // the cheap ops (a few % of the time)
   }

@@ -3,11 +3,13 @@
 // Two paths over the same plan semantics:
 //   Plain  the unfused plan, each step by the plain operators of model/ref/conv_ref.h (the
 //          twin the fast path and the Vulkan kernels are tested against);
-//   Fast   the fused plan: 1x1 convolutions as one GEMM over all pixels (model/ref/gemm.h),
-//          other full convolutions as im2col + GEMM, depthwise convolutions direct and
+//   Fast   the fused plan: 1x1 convolutions as one matrix product over all pixels with the
+//          epilogue in registers (gemm_epilogue.h), other full convolutions as im2col + the
+//          same product, depthwise convolutions direct and
 //          vectorised along channels, bias / activation / residual ADD / PReLU applied in one
 //          epilogue pass; OpenMP over rows (OMP_NUM_THREADS threads).
 // Weights are widened from fp16 once, at construction; the model may be dropped afterwards.
+#include "model/detector/gemm_epilogue.h"
 #include "model/detector/graph_plan.h"
 #include "model/io/tflite.h"
 
@@ -38,6 +40,7 @@ class GraphCpu {
  private:
   struct Consts {
     std::vector<float> w, b, alpha;  // widened weights, bias, PReLU alpha
+    PackedWeights packed;            // the fast path's conv / FC weights
   };
   void run_plain(const Step& s, const Consts& c);
   void run_fast(const Step& s, const Consts& c);

@@ -1,0 +1,133 @@
+#include "model/detector/gemm_epilogue.h"
+
+#include <Eigen/Core>
+
+#include <algorithm>
+#include <cstring>
+
+namespace haptic::detector {
+
+namespace {
+
+namespace ei = Eigen::internal;
+using P = ei::packet_traits<float>::type;
+constexpr int L = ei::packet_traits<float>::size;  // floats per packet
+constexpr int kRows = 6;                           // rows of Y per register block
+constexpr int kPanel = 2 * L;                      // columns of Y per register block
+constexpr size_t kRowsPerTask = 96;                // rows of Y per OpenMP chunk (16 blocks)
+
+using tflite::Activation;
+
+inline float act_s(float v, Activation a) {
+  if (a == Activation::Relu) return std::max(v, 0.f);
+  if (a == Activation::Relu6) return std::min(std::max(v, 0.f), 6.f);
+  return v;
+}
+
+inline P act_p(P v, Activation a) {
+  if (a == Activation::None) return v;
+  v = ei::pmax(v, ei::pzero(v));
+  if (a == Activation::Relu6) v = ei::pmin(v, ei::pset1<P>(6.f));
+  return v;
+}
+
+// The epilogue on one packet of row `r` at columns [c, c + L).
+inline P epi_p(P v, const Epilogue& e, const float* res_row, int c) {
+  if (e.bias) v = ei::padd(v, ei::ploadu<P>(e.bias + c));
+  v = act_p(v, e.act);
+  if (res_row) v = ei::padd(v, ei::ploadu<P>(res_row + c));
+  v = act_p(v, e.post);
+  if (e.alpha) {
+    const P neg = ei::pmul(v, ei::ploadu<P>(e.alpha + c));
+    v = ei::pselect(ei::pcmp_lt(v, ei::pzero(v)), neg, v);
+  }
+  return v;
+}
+
+inline float epi_s(float v, const Epilogue& e, const float* res_row, int c) {
+  if (e.bias) v += e.bias[c];
+  v = act_s(v, e.act);
+  if (res_row) v += res_row[c];
+  v = act_s(v, e.post);
+  if (e.alpha && v < 0.f) v *= e.alpha[c];
+  return v;
+}
+
+// R rows (R ≤ kRows) × one panel: sums over K in registers, then the epilogue and the store.
+template <int R>
+void block(const float* X, size_t ldx, int K, const float* Wp, float* Y, size_t ldy, int c0,
+           int width, const Epilogue& e, size_t row0) {
+  P acc0[R], acc1[R];
+  for (int r = 0; r < R; ++r) acc0[r] = acc1[r] = ei::pset1<P>(0.f);
+  for (int k = 0; k < K; ++k) {
+    const P w0 = ei::ploadu<P>(Wp + size_t(k) * kPanel);
+    const P w1 = ei::ploadu<P>(Wp + size_t(k) * kPanel + L);
+    for (int r = 0; r < R; ++r) {
+      const P xb = ei::pset1<P>(X[size_t(r) * ldx + k]);
+      acc0[r] = ei::pmadd(xb, w0, acc0[r]);
+      acc1[r] = ei::pmadd(xb, w1, acc1[r]);
+    }
+  }
+  for (int r = 0; r < R; ++r) {
+    float* y = Y + size_t(r) * ldy;
+    const float* res = e.residual ? e.residual + (row0 + size_t(r)) * ldy : nullptr;
+    if (width == kPanel) {
+      ei::pstoreu(y + c0, epi_p(acc0[r], e, res, c0));
+      ei::pstoreu(y + c0 + L, epi_p(acc1[r], e, res, c0 + L));
+    } else {  // the last, partial panel
+      alignas(64) float t[kPanel];
+      ei::pstore(t, acc0[r]);
+      ei::pstore(t + L, acc1[r]);
+      for (int c = 0; c < width; ++c) y[c0 + c] = epi_s(t[c], e, res, c0 + c);
+    }
+  }
+}
+
+using BlockFn = void (*)(const float*, size_t, int, const float*, float*, size_t, int, int,
+                         const Epilogue&, size_t);
+constexpr BlockFn kBlocks[kRows + 1] = {nullptr, block<1>, block<2>, block<3>,
+                                        block<4>, block<5>, block<6>};
+
+}  // namespace
+
+PackedWeights pack_weights(const float* w, int O, int K) {
+  PackedWeights p;
+  p.K = K, p.O = O, p.panel = kPanel;
+  const int panels = (O + kPanel - 1) / kPanel;
+  p.data.assign(size_t(panels) * K * kPanel, 0.f);
+  for (int pn = 0; pn < panels; ++pn)
+    for (int k = 0; k < K; ++k)
+      for (int c = 0; c < kPanel; ++c) {
+        const int o = pn * kPanel + c;
+        p.data[(size_t(pn) * K + k) * kPanel + c] = o < O ? w[size_t(o) * K + k] : 0.f;
+      }
+  return p;
+}
+
+void gemm_epilogue(const float* X, size_t ldx, size_t M, const PackedWeights& W, float* Y,
+                   const Epilogue& e) {
+  const int K = W.K, O = W.O, panels = (O + kPanel - 1) / kPanel;
+  const float* Wp = W.data.data();
+  const long tasks = long((M + kRowsPerTask - 1) / kRowsPerTask);
+  const bool threads = double(M) * O * K > 2e5;
+#pragma omp parallel for schedule(static) if (threads)
+  for (long t = 0; t < tasks; ++t) {
+    const size_t r0 = size_t(t) * kRowsPerTask, r1 = std::min(M, r0 + kRowsPerTask);
+    for (int pn = 0; pn < panels; ++pn) {
+      const int c0 = pn * kPanel, width = std::min(kPanel, O - c0);
+      const float* wp = Wp + size_t(pn) * K * kPanel;
+      for (size_t r = r0; r < r1; r += kRows) {
+        const int R = int(std::min<size_t>(kRows, r1 - r));
+        kBlocks[R](X + r * ldx, ldx, K, wp, Y + r * size_t(O), size_t(O), c0, width, e, r);
+      }
+    }
+  }
+}
+
+void epilogue_row(float* y, int C, const Epilogue& e, const float* res) {
+  int c = 0;
+  for (; c + L <= C; c += L) ei::pstoreu(y + c, epi_p(ei::ploadu<P>(y + c), e, res, c));
+  for (; c < C; ++c) y[c] = epi_s(y[c], e, res, c);
+}
+
+}  // namespace haptic::detector

@@ -1,0 +1,43 @@
+#pragma once
+// The detector CPU path's matrix product with its epilogue fused: Y (M, O) =
+// prelu(post(act(X (M, K) · Wᵀ + bias) + residual)), for the graphs' 1x1 convolutions (X the
+// pixels) and their im2col'd full convolutions. The detector's products are tall and thin
+// (M up to 25 088 pixels, O and K from 2 to 1152), where a general BLAS spends much of its
+// time packing and threading (measured here: OpenBLAS 13–30 GFLOP/s per core on these
+// shapes); this kernel keeps a 6-row × 2-packet block of Y in registers over the whole K, with
+// W packed once at load, applies the epilogue on the registers, and splits M over OpenMP
+// threads. Written on Eigen's packet layer, so it is AVX2+FMA, AVX-512 or SSE as the build
+// targets (the project's CPU code convention), never hand-picked intrinsics.
+#include "model/io/tflite.h"
+
+#include <cstddef>
+#include <vector>
+
+namespace haptic::detector {
+
+// What follows a sum: y = prelu(post(act(y + bias) + residual)); null / None where absent.
+struct Epilogue {
+  const float* bias = nullptr;      // (O)
+  tflite::Activation act = tflite::Activation::None;
+  const float* residual = nullptr;  // (M, O), the layout of Y
+  tflite::Activation post = tflite::Activation::None;
+  const float* alpha = nullptr;     // (O) PReLU slopes
+};
+
+// W (O, K) row-major (TFLite's conv / FC layout with the taps folded into K), repacked in
+// column panels of the kernel's width, zero-padded.
+struct PackedWeights {
+  int K = 0, O = 0, panel = 0;
+  std::vector<float> data;  // ceil(O / panel) panels of (K, panel)
+};
+PackedWeights pack_weights(const float* w, int O, int K);
+
+// Y (M, O) with row stride O; X (M, K) with row stride ldx. Y must not overlap X or the
+// residual.
+void gemm_epilogue(const float* X, size_t ldx, size_t M, const PackedWeights& W, float* Y,
+                   const Epilogue& e);
+
+// The epilogue alone over rows of C (depthwise rows, fallbacks).
+void epilogue_row(float* y, int C, const Epilogue& e, const float* residual_row);
+
+}  // namespace haptic::detector
