@@ -1,6 +1,6 @@
 #include "model/detector/gemm_epilogue.h"
 
-#include <Eigen/Core>
+#include "model/detector/epilogue_simd.h"
 
 #include <algorithm>
 #include <cstring>
@@ -9,49 +9,10 @@ namespace haptic::detector {
 
 namespace {
 
-namespace ei = Eigen::internal;
-using P = ei::packet_traits<float>::type;
-constexpr int L = ei::packet_traits<float>::size;  // floats per packet
+using namespace simd;
 constexpr int kRows = 6;                           // rows of Y per register block
 constexpr int kPanel = 2 * L;                      // columns of Y per register block
 constexpr size_t kRowsPerTask = 96;                // rows of Y per OpenMP chunk (16 blocks)
-
-using tflite::Activation;
-
-inline float act_s(float v, Activation a) {
-  if (a == Activation::Relu) return std::max(v, 0.f);
-  if (a == Activation::Relu6) return std::min(std::max(v, 0.f), 6.f);
-  return v;
-}
-
-inline P act_p(P v, Activation a) {
-  if (a == Activation::None) return v;
-  v = ei::pmax(v, ei::pzero(v));
-  if (a == Activation::Relu6) v = ei::pmin(v, ei::pset1<P>(6.f));
-  return v;
-}
-
-// The epilogue on one packet of row `r` at columns [c, c + L).
-inline P epi_p(P v, const Epilogue& e, const float* res_row, int c) {
-  if (e.bias) v = ei::padd(v, ei::ploadu<P>(e.bias + c));
-  v = act_p(v, e.act);
-  if (res_row) v = ei::padd(v, ei::ploadu<P>(res_row + c));
-  v = act_p(v, e.post);
-  if (e.alpha) {
-    const P neg = ei::pmul(v, ei::ploadu<P>(e.alpha + c));
-    v = ei::pselect(ei::pcmp_lt(v, ei::pzero(v)), neg, v);
-  }
-  return v;
-}
-
-inline float epi_s(float v, const Epilogue& e, const float* res_row, int c) {
-  if (e.bias) v += e.bias[c];
-  v = act_s(v, e.act);
-  if (res_row) v += res_row[c];
-  v = act_s(v, e.post);
-  if (e.alpha && v < 0.f) v *= e.alpha[c];
-  return v;
-}
 
 // R rows (R ≤ kRows) × one panel: sums over K in registers, then the epilogue and the store.
 template <int R>
@@ -122,12 +83,6 @@ void gemm_epilogue(const float* X, size_t ldx, size_t M, const PackedWeights& W,
       }
     }
   }
-}
-
-void epilogue_row(float* y, int C, const Epilogue& e, const float* res) {
-  int c = 0;
-  for (; c + L <= C; c += L) ei::pstoreu(y + c, epi_p(ei::ploadu<P>(y + c), e, res, c));
-  for (; c < C; ++c) y[c] = epi_s(y[c], e, res, c);
 }
 
 }  // namespace haptic::detector

@@ -37,7 +37,4 @@ PackedWeights pack_weights(const float* w, int O, int K);
 void gemm_epilogue(const float* X, size_t ldx, size_t M, const PackedWeights& W, float* Y,
                    const Epilogue& e);
 
-// The epilogue alone over rows of C (depthwise rows, fallbacks).
-void epilogue_row(float* y, int C, const Epilogue& e, const float* residual_row);
-
 }  // namespace haptic::detector

@@ -1,11 +1,13 @@
 #include "model/detector/graph_cpu.h"
 
+#include "model/detector/depthwise_cpu.h"
 #include "model/detector/gemm_epilogue.h"
 
 #include "model/io/array.h"
 #include "model/ref/conv_ref.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cstring>
 
 namespace haptic::detector {
@@ -46,47 +48,6 @@ void im2col(const float* x, ref::Nhwc xs, ref::Nhwc ys, const ref::Window& win, 
   }
 }
 
-// Depthwise convolution, one output row at a time: each tap adds x·w along the contiguous
-// channels (the loop the compiler vectorises), then the epilogue runs on the row while it is
-// in L1.
-void depthwise_fast(const float* x, ref::Nhwc xs, const float* w, ref::Nhwc ys,
-                    const ref::Window& win, float* y, const Epilogue& e) {
-  const auto ay = ref::tflite_axis(xs.h, win.kh, win.stride_h, win.padding);
-  const auto ax = ref::tflite_axis(xs.w, win.kw, win.stride_w, win.padding);
-  const int C = xs.c;
-  const long rows = long(ys.n) * ys.h;
-  Epilogue rest = e;
-  rest.bias = nullptr;  // the bias seeds the sums
-#pragma omp parallel for schedule(static) if (worth_threads(ys.size() * win.kh * win.kw))
-  for (long r = 0; r < rows; ++r) {
-    const int n = int(r / ys.h), oy = int(r % ys.h);
-    float* yrow = y + size_t(r) * ys.w * C;
-    for (int ox = 0; ox < ys.w; ++ox) {
-      float* acc = yrow + size_t(ox) * C;
-      if (e.bias) std::copy(e.bias, e.bias + C, acc);
-      else std::fill(acc, acc + C, 0.f);
-      const int ix0 = ox * win.stride_w - ax.before;
-      const int kx_lo = std::max(0, -ix0), kx_hi = std::min(win.kw, xs.w - ix0);
-      for (int ky = 0; ky < win.kh; ++ky) {
-        const int iy = oy * win.stride_h - ay.before + ky;
-        if (iy < 0 || iy >= xs.h) continue;
-        const float* xr = x + ((size_t(n) * xs.h + iy) * xs.w + ix0) * C;
-        const float* wr = w + size_t(ky) * win.kw * C;
-        for (int kx = kx_lo; kx < kx_hi; ++kx) {
-          const float* __restrict xp = xr + size_t(kx) * C;
-          const float* __restrict wp = wr + size_t(kx) * C;
-          float* __restrict ap = acc;
-          for (int c = 0; c < C; ++c) ap[c] += xp[c] * wp[c];
-        }
-      }
-    }
-    for (int ox = 0; ox < ys.w; ++ox) {
-      const size_t off = size_t(r) * ys.w * C + size_t(ox) * C;
-      epilogue_row(yrow + size_t(ox) * C, C, rest, e.residual ? e.residual + off : nullptr);
-    }
-  }
-}
-
 }  // namespace
 
 GraphCpu::GraphCpu(const tflite::Model& m, int batch, CpuPath path)
@@ -123,11 +84,15 @@ const std::vector<int>& GraphCpu::output_dims(int k) const {
   return plan_.tensor(plan_.outputs.at(size_t(k))).dims;
 }
 
-void GraphCpu::run(const float* input) {
+void GraphCpu::run(const float* input, std::vector<double>* step_ms) {
   std::memcpy(buf(plan_.input), input, input_size() * sizeof(float));
+  if (step_ms) step_ms->assign(plan_.steps.size(), 0.0);
   for (size_t k = 0; k < plan_.steps.size(); ++k) {
+    const auto t0 = std::chrono::steady_clock::now();
     if (path_ == CpuPath::Plain) run_plain(plan_.steps[k], consts_[k]);
     else run_fast(plan_.steps[k], consts_[k]);
+    if (step_ms)
+      (*step_ms)[k] = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   }
 }
 
@@ -184,7 +149,7 @@ void GraphCpu::run_fast(const Step& s, const Consts& c) {
     }
     case OpType::DepthwiseConv2D:
       e.act = s.win.act;
-      depthwise_fast(x, s.in, c.w.data(), s.out, s.win, y, e);
+      depthwise_conv(x, s.in, c.w.data(), s.out, s.win, y, e);
       break;
     case OpType::FullyConnected:
       e.act = s.act;

@@ -31,7 +31,8 @@ class GraphCpu {
   size_t input_size() const;
 
   // Runs the graph on `input` (input_size() floats). Outputs stay valid until the next run.
-  void run(const float* input);
+  // With step_ms, each step's wall time in ms is stored there (plan().steps order).
+  void run(const float* input, std::vector<double>* step_ms = nullptr);
   int output_count() const { return int(plan_.outputs.size()); }
   // Graph output k (the file's order), all images: dims with the batch first.
   std::span<const float> output(int k) const;

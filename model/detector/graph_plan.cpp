@@ -385,47 +385,48 @@ class Planner {
     push(std::move(s));
   }
 
-  // Whether tensor t is read by exactly one step, step `by`, and is no graph output.
-  bool only_reader(int t, int by) const {
-    const TensorPlan& tp = p_.tensors[size_t(t)];
-    return !tp.graph_output && tp.consumers.size() == 1 && tp.consumers[0] == by;
-  }
-
   // Folds ADD and PRELU into the epilogue of the conv / depthwise / FC that feeds them, then
   // renumbers the steps and their tensors' producers and consumers.
   void fuse() {
     std::vector<bool> gone(p_.steps.size(), false);
     for (size_t k = 0; k < p_.steps.size(); ++k) {
-      Step& s = p_.steps[k];
-      if (gone[k] || (s.type != OpType::Conv2D && s.type != OpType::DepthwiseConv2D &&
-                      s.type != OpType::FullyConnected))
-        continue;
-      auto next_reader = [&](int t) {
-        const auto& c = p_.tensors[size_t(t)].consumers;
-        return c.size() == 1 ? c[0] : -1;
+      if (gone[k] || !p_.steps[k].folded_ops.empty()) continue;
+      const OpType t = p_.steps[k].type;
+      if (t != OpType::Conv2D && t != OpType::DepthwiseConv2D && t != OpType::FullyConnected) continue;
+      // The fused step runs where its last folded op ran: every input of the conv is computed
+      // by then, the residual too, and the intermediates had no other reader.
+      size_t at = k;
+      auto next_reader = [&](int tensor) {
+        const auto& c = p_.tensors[size_t(tensor)].consumers;
+        return c.size() == 1 && !p_.tensors[size_t(tensor)].graph_output ? c[0] : -1;
       };
-      int r = next_reader(s.output);
-      if (r >= 0 && !gone[size_t(r)] && only_reader(s.output, r) && p_.steps[size_t(r)].type == OpType::Add) {
+      int r = next_reader(p_.steps[at].output);
+      if (r >= 0 && !gone[size_t(r)] && p_.steps[size_t(r)].type == OpType::Add) {
         const Step& a = p_.steps[size_t(r)];
-        const int other = a.inputs[0] == s.output ? a.inputs[1] : a.inputs[0];
-        const int prod = p_.tensors[size_t(other)].producer;
-        // The residual must exist when this step runs, and differ from the conv's output.
-        if (other != s.output && prod < int(k)) {
+        const int out = p_.steps[at].output;
+        const int other = a.inputs[0] == out ? a.inputs[1] : a.inputs[0];
+        if (other != out) {
+          Step s = std::move(p_.steps[at]);
           s.residual = other;
           s.inputs.push_back(other);
           s.post_act = a.act;
           s.folded_ops.push_back(a.op);
           s.output = a.output;
-          gone[size_t(r)] = true;
+          gone[at] = true;
+          at = size_t(r);
+          p_.steps[at] = std::move(s);
         }
       }
-      r = next_reader(s.output);
-      if (r >= 0 && !gone[size_t(r)] && only_reader(s.output, r) && p_.steps[size_t(r)].type == OpType::PRelu) {
+      r = next_reader(p_.steps[at].output);
+      if (r >= 0 && !gone[size_t(r)] && p_.steps[size_t(r)].type == OpType::PRelu) {
+        Step s = std::move(p_.steps[at]);
         const Step& pr = p_.steps[size_t(r)];
         s.prelu = pr.weights;
         s.folded_ops.push_back(pr.op);
         s.output = pr.output;
-        gone[size_t(r)] = true;
+        gone[at] = true;
+        at = size_t(r);
+        p_.steps[at] = std::move(s);
       }
     }
     std::vector<Step> kept;

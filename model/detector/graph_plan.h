@@ -54,9 +54,9 @@ struct Step {
 
   // Epilogue fusion (PlanOptions::fuse; CONV_2D, DEPTHWISE_CONV_2D, FULLY_CONNECTED only):
   //   y = prelu(post_act(act(conv + bias) + residual))
-  // where a following ADD (the conv's only reader, its other input computed before this
-  // step) and a following PRELU (the only reader of what precedes it) were folded in.
-  // `output` is then the last folded op's output; the folded ops' own steps are gone.
+  // where a following ADD (the conv's only reader) and a following PRELU (the only reader of
+  // what precedes it) were folded in. The fused step takes the place of the last folded op
+  // (so the residual exists when it runs); `output` is that op's output.
   int residual = -1;                                       // ADD's other input (in `inputs`)
   tflite::Activation post_act = tflite::Activation::None;  // the folded ADD's activation
   int prelu = -1;                                          // the folded PRELU's alpha
