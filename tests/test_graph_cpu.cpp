@@ -155,6 +155,7 @@ void expect_graphs_agree(const tflite::Model& m, int batch, double rel_tol, uint
   for (int k = 0; k < fast.output_count(); ++k) {
     const auto a = fast.output(k), b = plain.output(k);
     ASSERT_EQ(fast.output_dims(k), plain.output_dims(k));
+    ASSERT_EQ(fast.output_dims(k)[0], batch);
     const std::vector<float> va(a.begin(), a.end()), vb(b.begin(), b.end());
     const double rel = test::max_abs_diff(va, vb) / std::max(test::max_abs(vb), 1e-30);
     EXPECT_LE(rel, rel_tol) << m.where << " output " << k;
@@ -182,6 +183,13 @@ TEST(GraphCpu, BatchIsPerImage) {
   const std::vector<float> va(a.begin(), a.end()), vb(b.begin() + a.size(), b.begin() + 2 * a.size());
   EXPECT_LE(test::max_abs_diff(va, vb), 1e-5 * test::max_abs(va));
   EXPECT_GT(test::max_abs(va), 0.0);
+  // A plan for 3 run on its first 2 images gives their outputs, with dims for 2.
+  three.run(x.data() + one.input_size(), 2);
+  EXPECT_EQ(three.output_dims(0), (std::vector<int>{2, 56, 1}));
+  ASSERT_EQ(three.output(0).size(), 2 * a.size());
+  const std::vector<float> vc(three.output(0).begin(), three.output(0).begin() + a.size());
+  EXPECT_LE(test::max_abs_diff(va, vc), 1e-5 * test::max_abs(va));
+  EXPECT_THROW(three.run(x.data(), 4), std::invalid_argument);
 }
 
 }  // namespace

@@ -9,6 +9,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cstring>
+#include <stdexcept>
+#include <string>
 
 namespace haptic::detector {
 
@@ -77,20 +79,40 @@ size_t GraphCpu::input_size() const { return plan_.tensor(plan_.input).count; }
 
 std::span<const float> GraphCpu::output(int k) const {
   const TensorPlan& t = plan_.tensor(plan_.outputs.at(size_t(k)));
-  return {arena_.data() + t.offset, t.count};
+  return {arena_.data() + t.offset, t.count / size_t(plan_.batch) * size_t(images_)};
 }
 
-const std::vector<int>& GraphCpu::output_dims(int k) const {
-  return plan_.tensor(plan_.outputs.at(size_t(k))).dims;
+std::vector<int> GraphCpu::output_dims(int k) const {
+  std::vector<int> d = plan_.tensor(plan_.outputs.at(size_t(k))).dims;
+  d[0] = images_;
+  return d;
 }
 
-void GraphCpu::run(const float* input, std::vector<double>* step_ms) {
-  std::memcpy(buf(plan_.input), input, input_size() * sizeof(float));
+Step GraphCpu::for_images(const Step& s) const {
+  if (images_ == plan_.batch) return s;
+  // Every batch extent of a step is (per image) · batch.
+  auto scale = [&](auto v) { return v / decltype(v)(plan_.batch) * decltype(v)(images_); };
+  Step t = s;
+  t.in.n = scale(s.in.n);
+  t.out.n = scale(s.out.n);
+  t.fc_rows = scale(s.fc_rows);
+  t.concat_outer = scale(s.concat_outer);
+  return t;
+}
+
+void GraphCpu::run(const float* input, int images, std::vector<double>* step_ms) {
+  if (images < 0) images = plan_.batch;
+  if (images < 1 || images > plan_.batch)
+    throw std::invalid_argument("GraphCpu::run: " + std::to_string(images) + " images, planned for 1.." +
+                                std::to_string(plan_.batch));
+  images_ = images;
+  std::memcpy(buf(plan_.input), input, input_size() / size_t(plan_.batch) * images * sizeof(float));
   if (step_ms) step_ms->assign(plan_.steps.size(), 0.0);
   for (size_t k = 0; k < plan_.steps.size(); ++k) {
     const auto t0 = std::chrono::steady_clock::now();
-    if (path_ == CpuPath::Plain) run_plain(plan_.steps[k], consts_[k]);
-    else run_fast(plan_.steps[k], consts_[k]);
+    const Step s = for_images(plan_.steps[k]);
+    if (path_ == CpuPath::Plain) run_plain(s, consts_[k]);
+    else run_fast(s, consts_[k]);
     if (step_ms)
       (*step_ms)[k] = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   }

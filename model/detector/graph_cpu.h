@@ -30,13 +30,15 @@ class GraphCpu {
   // Elements of the graph input for the whole batch (N·H·W·C, NHWC).
   size_t input_size() const;
 
-  // Runs the graph on `input` (input_size() floats). Outputs stay valid until the next run.
-  // With step_ms, each step's wall time in ms is stored there (plan().steps order).
-  void run(const float* input, std::vector<double>* step_ms = nullptr);
+  // Runs the graph on the first `images` (1 ≤ images ≤ batch(); -1: all) images of `input`
+  // (images · input_size() / batch() floats): the plan's buffers serve any smaller batch, as
+  // every operator works image by image. Outputs stay valid until the next run. With
+  // step_ms, each step's wall time in ms is stored there (plan().steps order).
+  void run(const float* input, int images = -1, std::vector<double>* step_ms = nullptr);
   int output_count() const { return int(plan_.outputs.size()); }
-  // Graph output k (the file's order), all images: dims with the batch first.
+  // Graph output k (the file's order) of the last run's images: dims with the images first.
   std::span<const float> output(int k) const;
-  const std::vector<int>& output_dims(int k) const;
+  std::vector<int> output_dims(int k) const;
 
  private:
   struct Consts {
@@ -45,12 +47,14 @@ class GraphCpu {
   };
   void run_plain(const Step& s, const Consts& c);
   void run_fast(const Step& s, const Consts& c);
+  Step for_images(const Step& s) const;  // s with its batch extents scaled to images_
   float* buf(int tensor) { return arena_.data() + plan_.tensor(tensor).offset; }
 
   CpuPath path_;
   GraphPlan plan_;
   std::vector<Consts> consts_;  // per step
   std::vector<float> arena_, scratch_;
+  int images_ = 0;  // of the last run
 };
 
 }  // namespace haptic::detector

@@ -199,10 +199,11 @@ class Planner {
         s.in = nhwc_of(x, "input");
         const auto& f = t(s.weights).shape;
         expect_float_const(s.weights, "filter");
-        if (op.depth_multiplier != 1)
-          fail("depth_multiplier " + std::to_string(op.depth_multiplier) + ": only 1 is supported");
+        // TFLite's kernel takes the multiplier from the shapes (filter channels / input
+        // channels), not from the option (0 in some converters' files): only 1 is supported.
         if (f.size() != 4 || f[0] != 1 || f[3] != s.in.c || f[1] < 1 || f[2] < 1)
-          fail("filter " + tname(s.weights) + ": expected (1, KH, KW, " + std::to_string(s.in.c) + ")");
+          fail("filter " + tname(s.weights) + ": expected (1, KH, KW, " + std::to_string(s.in.c) +
+               ") (depth multiplier 1)");
         plan_window(s, op, f[1], f[2], s.in.c);
         if (s.bias >= 0) expect_const_shape(s.bias, {s.in.c}, "bias"), expect_float_const(s.bias, "bias");
         s.macs = (long long)s.out.size() * f[1] * f[2];
