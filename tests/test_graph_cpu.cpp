@@ -192,5 +192,44 @@ TEST(GraphCpu, BatchIsPerImage) {
   EXPECT_THROW(three.run(x.data(), 4), std::invalid_argument);
 }
 
+// The MediaPipe models where they are installed (tools/fetch_models.sh): HAPTIC_MODELS, the
+// user cache, or the machine's shared copy; "" when absent.
+std::string model_file(const std::string& name) {
+  std::vector<std::filesystem::path> dirs;
+  if (const char* e = std::getenv("HAPTIC_MODELS")) dirs.emplace_back(e);
+  if (const char* h = std::getenv("HOME")) dirs.push_back(std::filesystem::path(h) / ".cache/haptic-vk/models");
+  dirs.emplace_back("/work/models");
+  for (const auto& d : dirs)
+    if (std::filesystem::is_regular_file(d / (name + ".tflite"))) return (d / (name + ".tflite")).string();
+  return "";
+}
+
+struct RealModel {
+  const char* name;
+  double mmacs;  // multiply-adds (millions) as DETECTOR.md §2 measured them from the file
+};
+
+class RealModels : public ::testing::TestWithParam<RealModel> {};
+
+TEST_P(RealModels, PlanShapesAndFastMatchesPlain) {
+  const RealModel rm = GetParam();
+  const std::string path = model_file(rm.name);
+  if (path.empty()) GTEST_SKIP() << rm.name << ".tflite not installed (tools/fetch_models.sh)";
+  const tflite::Model m = tflite::read_tflite(path);
+  const auto p = detector::plan_graph(m, 2);
+  // Shape inference reproduces the study's count of the graph's work (to its 0.1 M rounding).
+  EXPECT_NEAR(double(p.macs()) / 2 / 1e6, rm.mmacs, 0.06) << rm.name;
+  // Whole graph, batch 2: the fast path within 1e-5 of the range of each output of the plain
+  // one (measured ≲ 1e-6; per-op rounding compounds over ~60–140 ops).
+  expect_graphs_agree(m, 2, 1e-5, 1234);
+}
+
+INSTANTIATE_TEST_SUITE_P(Detector, RealModels,
+                         ::testing::Values(RealModel{"palm_detection_full", 337.3},
+                                           RealModel{"palm_detection_lite", 283.2},
+                                           RealModel{"hand_landmark_full", 331.0},
+                                           RealModel{"hand_landmark_lite", 145.6}),
+                         [](const auto& info) { return std::string(info.param.name); });
+
 }  // namespace
 }  // namespace haptic

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cstring>
+#include <vector>
 
 namespace haptic::detector {
 
@@ -65,24 +66,75 @@ PackedWeights pack_weights(const float* w, int O, int K) {
   return p;
 }
 
-void gemm_epilogue(const float* X, size_t ldx, size_t M, const PackedWeights& W, float* Y,
-                   const Epilogue& e) {
+namespace {
+
+// The row-block loop over M: rows(r0, r1, local) gives a pointer to rows [r0, r1) of X and
+// their stride, either X itself or rows gathered into the task's own buffer `local`.
+template <class Rows>
+void run_tasks(size_t M, const PackedWeights& W, float* Y, const Epilogue& e, size_t local_floats,
+               const Rows& rows) {
   const int K = W.K, O = W.O, panels = (O + kPanel - 1) / kPanel;
   const float* Wp = W.data.data();
   const long tasks = long((M + kRowsPerTask - 1) / kRowsPerTask);
   const bool threads = double(M) * O * K > 2e5;
-#pragma omp parallel for schedule(static) if (threads)
-  for (long t = 0; t < tasks; ++t) {
-    const size_t r0 = size_t(t) * kRowsPerTask, r1 = std::min(M, r0 + kRowsPerTask);
-    for (int pn = 0; pn < panels; ++pn) {
-      const int c0 = pn * kPanel, width = std::min(kPanel, O - c0);
-      const float* wp = Wp + size_t(pn) * K * kPanel;
-      for (size_t r = r0; r < r1; r += kRows) {
-        const int R = int(std::min<size_t>(kRows, r1 - r));
-        kBlocks[R](X + r * ldx, ldx, K, wp, Y + r * size_t(O), size_t(O), c0, width, e, r);
+#pragma omp parallel if (threads)
+  {
+    std::vector<float> local(local_floats);
+#pragma omp for schedule(static)
+    for (long t = 0; t < tasks; ++t) {
+      const size_t r0 = size_t(t) * kRowsPerTask, r1 = std::min(M, r0 + kRowsPerTask);
+      size_t ldx = 0;
+      const float* X = rows(r0, r1, local.data(), &ldx);
+      for (int pn = 0; pn < panels; ++pn) {
+        const int c0 = pn * kPanel, width = std::min(kPanel, O - c0);
+        const float* wp = Wp + size_t(pn) * K * kPanel;
+        for (size_t r = r0; r < r1; r += kRows) {
+          const int R = int(std::min<size_t>(kRows, r1 - r));
+          kBlocks[R](X + (r - r0) * ldx, ldx, K, wp, Y + r * size_t(O), size_t(O), c0, width, e, r);
+        }
       }
     }
   }
+}
+
+}  // namespace
+
+void gemm_epilogue(const float* X, size_t ldx, size_t M, const PackedWeights& W, float* Y,
+                   const Epilogue& e) {
+  run_tasks(M, W, Y, e, 0, [&](size_t r0, size_t, float*, size_t* ld) {
+    *ld = ldx;
+    return X + r0 * ldx;
+  });
+}
+
+void conv_epilogue(const float* x, ref::Nhwc xs, ref::Nhwc ys, const ref::Window& win,
+                   const PackedWeights& W, float* y, const Epilogue& e) {
+  const auto ay = ref::tflite_axis(xs.h, win.kh, win.stride_h, win.padding);
+  const auto ax = ref::tflite_axis(xs.w, win.kw, win.stride_w, win.padding);
+  const size_t K = size_t(win.kh) * win.kw * xs.c;
+  const size_t M = size_t(ys.n) * ys.h * ys.w;
+  // Each task's patches: (ky, kx, i) fastest-last as the filter (O, KH, KW, I) stores them,
+  // zeros at padded taps.
+  run_tasks(M, W, y, e, kRowsPerTask * K, [&](size_t r0, size_t r1, float* col, size_t* ld) {
+    *ld = K;
+    for (size_t r = r0; r < r1; ++r) {
+      const int ox = int(r % ys.w), oy = int(r / ys.w % ys.h), n = int(r / (size_t(ys.w) * ys.h));
+      float* dst = col + (r - r0) * K;
+      for (int ky = 0; ky < win.kh; ++ky) {
+        const int iy = oy * win.stride_h - ay.before + ky;
+        for (int kx = 0; kx < win.kw; ++kx, dst += xs.c) {
+          const int ix = ox * win.stride_w - ax.before + kx;
+          if (iy < 0 || iy >= xs.h || ix < 0 || ix >= xs.w) {
+            std::fill(dst, dst + xs.c, 0.f);
+            continue;
+          }
+          const float* src = x + ((size_t(n) * xs.h + iy) * xs.w + ix) * xs.c;
+          std::copy(src, src + xs.c, dst);
+        }
+      }
+    }
+    return static_cast<const float*>(col);
+  });
 }
 
 }  // namespace haptic::detector

@@ -9,6 +9,7 @@
 // threads. Written on Eigen's packet layer, so it is AVX2+FMA, AVX-512 or SSE as the build
 // targets (the project's CPU code convention), never hand-picked intrinsics.
 #include "model/io/tflite.h"
+#include "model/ref/conv_ref.h"
 
 #include <cstddef>
 #include <vector>
@@ -36,5 +37,11 @@ PackedWeights pack_weights(const float* w, int O, int K);
 // residual.
 void gemm_epilogue(const float* X, size_t ldx, size_t M, const PackedWeights& W, float* Y,
                    const Epilogue& e);
+
+// A full KH×KW convolution (TFLite padding) as the same product on patches gathered per
+// block of rows (implicit im2col: each task's patches stay in its cache, nothing the size of
+// the whole im2col matrix is written). W packs the filter (O, KH, KW, I) as (O, KH·KW·I).
+void conv_epilogue(const float* x, ref::Nhwc xs, ref::Nhwc ys, const ref::Window& win,
+                   const PackedWeights& W, float* y, const Epilogue& e);
 
 }  // namespace haptic::detector

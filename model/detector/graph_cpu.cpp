@@ -14,48 +14,11 @@
 
 namespace haptic::detector {
 
-namespace {
-
-using tflite::Activation;
 using tflite::OpType;
-
-// Threads only where the work outweighs waking them (a few µs).
-inline bool worth_threads(size_t elems) { return elems > 32768; }
-
-// Patches of a KH×KW window for every output pixel, (ky, kx, i) fastest-last as the filter
-// (O, KH, KW, I) stores them; padded taps are zeros.
-void im2col(const float* x, ref::Nhwc xs, ref::Nhwc ys, const ref::Window& win, float* col) {
-  const auto ay = ref::tflite_axis(xs.h, win.kh, win.stride_h, win.padding);
-  const auto ax = ref::tflite_axis(xs.w, win.kw, win.stride_w, win.padding);
-  const size_t K = size_t(win.kh) * win.kw * xs.c;
-  const long rows = long(ys.n) * ys.h;
-#pragma omp parallel for schedule(static) if (worth_threads(size_t(rows) * ys.w * K))
-  for (long r = 0; r < rows; ++r) {
-    const int n = int(r / ys.h), oy = int(r % ys.h);
-    for (int ox = 0; ox < ys.w; ++ox) {
-      float* dst = col + (size_t(r) * ys.w + ox) * K;
-      for (int ky = 0; ky < win.kh; ++ky) {
-        const int iy = oy * win.stride_h - ay.before + ky;
-        for (int kx = 0; kx < win.kw; ++kx, dst += xs.c) {
-          const int ix = ox * win.stride_w - ax.before + kx;
-          if (iy < 0 || iy >= xs.h || ix < 0 || ix >= xs.w) {
-            std::fill(dst, dst + xs.c, 0.f);
-            continue;
-          }
-          const float* src = x + ((size_t(n) * xs.h + iy) * xs.w + ix) * xs.c;
-          std::copy(src, src + xs.c, dst);
-        }
-      }
-    }
-  }
-}
-
-}  // namespace
 
 GraphCpu::GraphCpu(const tflite::Model& m, int batch, CpuPath path)
     : path_(path), plan_(plan_graph(m, batch, {.fuse = path == CpuPath::Fast})) {
   consts_.resize(plan_.steps.size());
-  size_t scratch = 0;
   for (size_t k = 0; k < plan_.steps.size(); ++k) {
     const Step& s = plan_.steps[k];
     Consts& c = consts_[k];
@@ -67,12 +30,8 @@ GraphCpu::GraphCpu(const tflite::Model& m, int batch, CpuPath path)
       c.packed = pack_weights(c.w.data(), s.out.c, s.win.kh * s.win.kw * s.in.c);
     if (path_ == CpuPath::Fast && s.type == OpType::FullyConnected)
       c.packed = pack_weights(c.w.data(), s.fc_out, s.fc_in);
-    const bool pointwise = s.win.kh == 1 && s.win.kw == 1 && s.win.stride_h == 1 && s.win.stride_w == 1;
-    if (s.type == OpType::Conv2D && !pointwise)
-      scratch = std::max(scratch, size_t(s.out.n) * s.out.h * s.out.w * s.win.kh * s.win.kw * s.in.c);
   }
   arena_.assign(plan_.arena_floats, 0.f);
-  scratch_.assign(scratch, 0.f);
 }
 
 size_t GraphCpu::input_size() const { return plan_.tensor(plan_.input).count; }
@@ -158,15 +117,9 @@ void GraphCpu::run_fast(const Step& s, const Consts& c) {
   switch (s.type) {
     case OpType::Conv2D: {
       e.act = s.win.act;
-      const size_t M = size_t(s.out.n) * s.out.h * s.out.w;
-      const int K = s.win.kh * s.win.kw * s.in.c;
       const bool pointwise = s.win.kh == 1 && s.win.kw == 1 && s.win.stride_h == 1 && s.win.stride_w == 1;
-      const float* X = x;
-      if (!pointwise) {
-        im2col(x, s.in, s.out, s.win, scratch_.data());
-        X = scratch_.data();
-      }
-      gemm_epilogue(X, size_t(K), M, c.packed, y, e);
+      if (pointwise) gemm_epilogue(x, size_t(s.in.c), size_t(s.out.n) * s.out.h * s.out.w, c.packed, y, e);
+      else conv_epilogue(x, s.in, s.out, s.win, c.packed, y, e);
       break;
     }
     case OpType::DepthwiseConv2D:

@@ -53,7 +53,7 @@ class GraphCpu {
   CpuPath path_;
   GraphPlan plan_;
   std::vector<Consts> consts_;  // per step
-  std::vector<float> arena_, scratch_;
+  std::vector<float> arena_;
   int images_ = 0;  // of the last run
 };
 
