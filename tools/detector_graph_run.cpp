@@ -1,0 +1,110 @@
+// detector_graph_run MODEL.tflite IN.npy OUT.npz [--backend cpu|cpu-plain] [--repeat R]
+// Runs one detector graph on a batch of images, for the tests that compare it with the
+// independent TFLite runner (tests/py/test_detector_models.py). IN.npy is float32
+// (N, H, W, C) NHWC as the model's input expects, for any N; OUT.npz holds each graph output
+// under its tensor name ("Identity", "Identity_1", ...) with the batch first. With --repeat R
+// it times R runs after one warm-up and prints {"ms": [...], "median_ms": m} on stdout.
+#include "model/detector/graph_cpu.h"
+#include "model/io/npz.h"
+#include "model/io/tflite.h"
+
+#include <CLI/CLI.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <iterator>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+using namespace haptic;
+
+namespace {
+
+// One batch of the graph on some backend.
+struct Backend {
+  virtual ~Backend() = default;
+  virtual void run(const float* input) = 0;
+  virtual int output_count() const = 0;
+  virtual std::vector<int> output_dims(int k) const = 0;
+  virtual std::span<const float> output(int k) = 0;
+};
+
+struct CpuBackend : Backend {
+  detector::GraphCpu g;
+  CpuBackend(const tflite::Model& m, int batch, detector::CpuPath p) : g(m, batch, p) {}
+  void run(const float* input) override { g.run(input); }
+  int output_count() const override { return g.output_count(); }
+  std::vector<int> output_dims(int k) const override { return g.output_dims(k); }
+  std::span<const float> output(int k) override { return g.output(k); }
+};
+
+const std::vector<std::string> kBackends = {"cpu", "cpu-plain"};
+
+// The one place a backend is chosen by name.
+std::unique_ptr<Backend> make_backend(const std::string& name, const tflite::Model& m, int batch) {
+  if (name == "cpu") return std::make_unique<CpuBackend>(m, batch, detector::CpuPath::Fast);
+  if (name == "cpu-plain") return std::make_unique<CpuBackend>(m, batch, detector::CpuPath::Plain);
+  throw InputError("--backend " + name + ": expected one of cpu, cpu-plain");
+}
+
+Array read_npy(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw InputError(path + ": cannot open");
+  const std::vector<char> bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  return read_npy_bytes(bytes.data(), bytes.size(), path);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app("Run a detector TFLite graph on a batch of NHWC float32 images");
+  std::string model_path, in_path, out_path, backend = "cpu";
+  int repeat = 0;
+  app.add_option("model", model_path, "the .tflite file")->required();
+  app.add_option("input", in_path, "float32 (N,H,W,C) .npy")->required();
+  app.add_option("output", out_path, "the .npz to write")->required();
+  app.add_option("--backend", backend, "cpu (fast path) or cpu-plain (the reference loops)")
+      ->check(CLI::IsMember(kBackends));
+  app.add_option("--repeat", repeat, "time this many runs after a warm-up")->check(CLI::NonNegativeNumber);
+  CLI11_PARSE(app, argc, argv);
+  try {
+    const tflite::Model m = tflite::read_tflite(model_path);
+    const Array x = read_npy(in_path);
+    const auto& in = m.tensor(m.inputs.at(0)).shape;
+    if (x.shape.size() != 4 || x.shape[1] != in[1] || x.shape[2] != in[2] || x.shape[3] != in[3] ||
+        x.shape[0] < 1)
+      throw InputError(in_path + ": shape " + x.shape_str() + ", expected (N, " + std::to_string(in[1]) +
+                       ", " + std::to_string(in[2]) + ", " + std::to_string(in[3]) + ") for " + model_path);
+    const std::vector<float> xv = x.to_f32();
+    auto b = make_backend(backend, m, int(x.shape[0]));
+    b->run(xv.data());
+    if (repeat > 0) {
+      std::vector<double> ms;
+      for (int r = 0; r < repeat; ++r) {
+        const auto t0 = std::chrono::steady_clock::now();
+        b->run(xv.data());
+        ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+      }
+      std::string list;
+      for (double v : ms) list += (list.empty() ? "" : ", ") + std::to_string(v);
+      std::sort(ms.begin(), ms.end());
+      std::printf("{\"ms\": [%s], \"median_ms\": %f}\n", list.c_str(), ms[ms.size() / 2]);
+    }
+    ArrayMap out;
+    for (int k = 0; k < b->output_count(); ++k) {
+      const auto d = b->output_dims(k);
+      const auto v = b->output(k);
+      out[m.tensor(m.outputs[size_t(k)]).name] =
+          Array::f32(std::vector<int64_t>(d.begin(), d.end()), std::vector<float>(v.begin(), v.end()));
+    }
+    write_npz(out_path, out, false);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "detector_graph_run: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
