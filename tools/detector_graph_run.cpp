@@ -3,7 +3,8 @@
 // independent TFLite runner (tests/py/test_detector_models.py). IN.npy is float32
 // (N, H, W, C) NHWC as the model's input expects, for any N; OUT.npz holds each graph output
 // under its tensor name ("Identity", "Identity_1", ...) with the batch first. With --repeat R
-// it times R runs after one warm-up and prints {"ms": [...], "median_ms": m} on stdout.
+// it times R runs after one warm-up and prints {"ms": [...], "median_ms": m} on stdout; with
+// --profile (cpu backends) it prints each operator type's best time over those runs too.
 #include "model/detector/graph_cpu.h"
 #include "model/io/npz.h"
 #include "model/io/tflite.h"
@@ -15,6 +16,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iterator>
+#include <map>
 #include <memory>
 #include <span>
 #include <string>
@@ -31,6 +33,8 @@ struct Backend {
   virtual int output_count() const = 0;
   virtual std::vector<int> output_dims(int k) const = 0;
   virtual std::span<const float> output(int k) = 0;
+  // Per-step ms of one run and each step's label, where the backend can time its steps.
+  virtual bool profile(const float*, std::vector<double>*, std::vector<std::string>*) { return false; }
 };
 
 struct CpuBackend : Backend {
@@ -40,6 +44,17 @@ struct CpuBackend : Backend {
   int output_count() const override { return g.output_count(); }
   std::vector<int> output_dims(int k) const override { return g.output_dims(k); }
   std::span<const float> output(int k) override { return g.output(k); }
+  bool profile(const float* input, std::vector<double>* ms, std::vector<std::string>* labels) override {
+    g.run(input, -1, ms);
+    labels->clear();
+    for (const auto& s : g.plan().steps) {
+      std::string l = tflite::op_name(s.type);
+      if (s.type == tflite::OpType::Conv2D || s.type == tflite::OpType::DepthwiseConv2D)
+        l += " " + std::to_string(s.win.kh) + "x" + std::to_string(s.win.kw);
+      labels->push_back(l);
+    }
+    return true;
+  }
 };
 
 const std::vector<std::string> kBackends = {"cpu", "cpu-plain"};
@@ -64,12 +79,14 @@ int main(int argc, char** argv) {
   CLI::App app("Run a detector TFLite graph on a batch of NHWC float32 images");
   std::string model_path, in_path, out_path, backend = "cpu";
   int repeat = 0;
+  bool profile = false;
   app.add_option("model", model_path, "the .tflite file")->required();
   app.add_option("input", in_path, "float32 (N,H,W,C) .npy")->required();
   app.add_option("output", out_path, "the .npz to write")->required();
   app.add_option("--backend", backend, "cpu (fast path) or cpu-plain (the reference loops)")
       ->check(CLI::IsMember(kBackends));
   app.add_option("--repeat", repeat, "time this many runs after a warm-up")->check(CLI::NonNegativeNumber);
+  app.add_flag("--profile", profile, "with --repeat: the best time of each operator type");
   CLI11_PARSE(app, argc, argv);
   try {
     const tflite::Model m = tflite::read_tflite(model_path);
@@ -93,6 +110,15 @@ int main(int argc, char** argv) {
       for (double v : ms) list += (list.empty() ? "" : ", ") + std::to_string(v);
       std::sort(ms.begin(), ms.end());
       std::printf("{\"ms\": [%s], \"median_ms\": %f}\n", list.c_str(), ms[ms.size() / 2]);
+      std::vector<double> step, best;
+      std::vector<std::string> labels;
+      for (int r = 0; profile && r < repeat && b->profile(xv.data(), &step, &labels); ++r) {
+        if (best.empty()) best.assign(step.size(), 1e30);
+        for (size_t k = 0; k < step.size(); ++k) best[k] = std::min(best[k], step[k]);
+      }
+      std::map<std::string, double> per_type;
+      for (size_t k = 0; k < best.size(); ++k) per_type[labels[k]] += best[k];
+      for (const auto& [l, v] : per_type) std::printf("  %-24s %8.3f ms\n", l.c_str(), v);
     }
     ArrayMap out;
     for (int k = 0; k < b->output_count(); ++k) {

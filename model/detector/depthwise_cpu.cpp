@@ -103,7 +103,7 @@ void depthwise_conv(const float* x, ref::Nhwc xs, const float* w, ref::Nhwc ys,
   while (ox_hi < ys.w && ox_hi * win.stride_w - g.pad_x + win.kw <= xs.w) ++ox_hi;
   const long rows = long(ys.n) * ys.h;
   const bool threads = double(ys.size()) * win.kh * win.kw > 1e5;
-#pragma omp parallel for schedule(static) if (threads)
+#pragma omp parallel for schedule(dynamic) if (threads)
   for (long r = 0; r < rows; ++r) {
     const int n = int(r / ys.h), oy = int(r % ys.h);
     const int iy0 = oy * win.stride_h - g.pad_y;

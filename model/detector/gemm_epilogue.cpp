@@ -80,7 +80,7 @@ void run_tasks(size_t M, const PackedWeights& W, float* Y, const Epilogue& e, si
 #pragma omp parallel if (threads)
   {
     std::vector<float> local(local_floats);
-#pragma omp for schedule(static)
+#pragma omp for schedule(dynamic)
     for (long t = 0; t < tasks; ++t) {
       const size_t r0 = size_t(t) * kRowsPerTask, r1 = std::min(M, r0 + kRowsPerTask);
       size_t ldx = 0;
