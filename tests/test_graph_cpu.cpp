@@ -143,6 +143,26 @@ TEST(GraphCpu, ConvBlocksOnOddSizes) {
         }
 }
 
+TEST(GraphCpu, MaxPoolFastMatchesPlain) {
+  // Max is exact: the fast pool must equal the plain one bit for bit, padding included.
+  for (auto [h, w, k, s, p] : {std::tuple{96, 96, 2, 2, Padding::Same}, std::tuple{7, 5, 3, 2, Padding::Same},
+                               std::tuple{8, 6, 2, 2, Padding::Valid}, std::tuple{9, 9, 3, 1, Padding::Same}}) {
+    Builder b;
+    const auto ay = ref::tflite_axis(h, k, s, p), ax = ref::tflite_axis(w, k, s, p);
+    const int x = b.act({1, h, w, 5}, "input_1"), y = b.act({1, ay.out, ax.out, 5}, "Identity");
+    auto& op = b.op(OpType::MaxPool2D, {x}, y);
+    op.padding = p, op.stride_h = op.stride_w = s, op.filter_h = op.filter_w = k;
+    b.m.inputs = {x};
+    b.m.outputs = {y};
+    GraphCpu fast(b.m, 2, CpuPath::Fast), plain(b.m, 2, CpuPath::Plain);
+    const auto in = test::random_floats(fast.input_size(), 31 + h, -2.f, -1.f);  // all < 0
+    fast.run(in.data());
+    plain.run(in.data());
+    const auto a = fast.output(0), c = plain.output(0);
+    ASSERT_EQ(std::vector<float>(a.begin(), a.end()), std::vector<float>(c.begin(), c.end())) << h << "x" << w;
+  }
+}
+
 // Whole graphs: fast against plain, as max |fast − plain| / max |plain| per output. Through
 // tens of layers the per-op rounding (≲ K·eps relative, K ≤ 1200) compounds; 1e-4 relative is
 // the accuracy the whole detector must keep against the independent runner anyway.

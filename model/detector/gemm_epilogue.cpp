@@ -120,8 +120,16 @@ void conv_epilogue(const float* x, ref::Nhwc xs, ref::Nhwc ys, const ref::Window
     for (size_t r = r0; r < r1; ++r) {
       const int ox = int(r % ys.w), oy = int(r / ys.w % ys.h), n = int(r / (size_t(ys.w) * ys.h));
       float* dst = col + (r - r0) * K;
+      const int ix0 = ox * win.stride_w - ax.before;
+      const bool inside_x = ix0 >= 0 && ix0 + win.kw <= xs.w;
       for (int ky = 0; ky < win.kh; ++ky) {
         const int iy = oy * win.stride_h - ay.before + ky;
+        if (inside_x && iy >= 0 && iy < xs.h) {  // the patch row is contiguous in x
+          const float* src = x + ((size_t(n) * xs.h + iy) * xs.w + ix0) * xs.c;
+          std::copy(src, src + size_t(win.kw) * xs.c, dst);
+          dst += size_t(win.kw) * xs.c;
+          continue;
+        }
         for (int kx = 0; kx < win.kw; ++kx, dst += xs.c) {
           const int ix = ox * win.stride_w - ax.before + kx;
           if (iy < 0 || iy >= xs.h || ix < 0 || ix >= xs.w) {

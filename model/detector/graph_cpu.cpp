@@ -16,6 +16,43 @@ namespace haptic::detector {
 
 using tflite::OpType;
 
+namespace {
+
+// Max-pool along contiguous channels, the valid taps of each window found once per pixel.
+void max_pool_fast(const float* x, ref::Nhwc xs, float* y, ref::Nhwc ys, const ref::Window& win) {
+  const int py = ref::tflite_axis(xs.h, win.kh, win.stride_h, win.padding).before;
+  const int px = ref::tflite_axis(xs.w, win.kw, win.stride_w, win.padding).before;
+  const int C = xs.c;
+  const long rows = long(ys.n) * ys.h;
+  const float six = 6.f;
+#pragma omp parallel for schedule(dynamic) if (ys.size() * win.kh * win.kw > 100000)
+  for (long r = 0; r < rows; ++r) {
+    const int n = int(r / ys.h), oy = int(r % ys.h);
+    const int iy0 = oy * win.stride_h - py;
+    const int ky0 = std::max(0, -iy0), ky1 = std::min(win.kh, xs.h - iy0);
+    for (int ox = 0; ox < ys.w; ++ox) {
+      const int ix0 = ox * win.stride_w - px;
+      const int kx0 = std::max(0, -ix0), kx1 = std::min(win.kw, xs.w - ix0);
+      float* out = y + (size_t(r) * ys.w + ox) * C;
+      bool first = true;
+      for (int ky = ky0; ky < ky1; ++ky)
+        for (int kx = kx0; kx < kx1; ++kx) {
+          const float* in = x + ((size_t(n) * xs.h + iy0 + ky) * xs.w + ix0 + kx) * C;
+          if (first) std::copy(in, in + C, out);
+          else
+            for (int c = 0; c < C; ++c) out[c] = std::max(out[c], in[c]);
+          first = false;
+        }
+      if (win.act == tflite::Activation::Relu || win.act == tflite::Activation::Relu6)
+        for (int c = 0; c < C; ++c) out[c] = std::max(out[c], 0.f);
+      if (win.act == tflite::Activation::Relu6)
+        for (int c = 0; c < C; ++c) out[c] = std::min(out[c], six);
+    }
+  }
+}
+
+}  // namespace
+
 GraphCpu::GraphCpu(const tflite::Model& m, int batch, CpuPath path)
     : path_(path), plan_(plan_graph(m, batch, {.fuse = path == CpuPath::Fast})) {
   consts_.resize(plan_.steps.size());
@@ -130,6 +167,7 @@ void GraphCpu::run_fast(const Step& s, const Consts& c) {
       e.act = s.act;
       gemm_epilogue(x, size_t(s.fc_in), size_t(s.fc_rows), c.packed, y, e);
       break;
+    case OpType::MaxPool2D: max_pool_fast(x, s.in, y, s.out, s.win); break;
     default: run_plain(s, c); break;  // the cheap ops (a few % of the time)
   }
 }
