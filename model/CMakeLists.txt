@@ -30,7 +30,7 @@ target_link_libraries(haptic_ref PUBLIC haptic_formats Eigen3::Eigen OpenMP::Ope
                       PRIVATE PkgConfig::OPENBLAS)
 
 add_library(haptic_detector STATIC detector/graph_plan.cpp detector/graph_cpu.cpp
-            detector/gemm_epilogue.cpp detector/depthwise_cpu.cpp)
+            detector/gemm_epilogue.cpp detector/depthwise_cpu.cpp detector/cpu_pool.cpp)
 target_link_libraries(haptic_detector PUBLIC haptic_ref OpenMP::OpenMP_CXX)
 
 file(GLOB HAPTIC_MODEL_SRC CONFIGURE_DEPENDS *.cpp ops/*.cpp)

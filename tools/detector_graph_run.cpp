@@ -3,7 +3,9 @@
 // independent TFLite runner (tests/py/test_detector_models.py). IN.npy is float32
 // (N, H, W, C) NHWC as the model's input expects, for any N; OUT.npz holds each graph output
 // under its tensor name ("Identity", "Identity_1", ...) with the batch first. With --repeat R
-// it times R runs after one warm-up and prints {"ms": [...], "median_ms": m} on stdout; with
+// it times R runs after one warm-up and prints {"ms": [...], "median_ms": m, "cpu_ms": [...],
+// "median_cpu_ms": c} on stdout (cpu: the process's CPU time, all threads, which on a shared
+// machine leaves out the time other processes held the cores); with
 // --profile (cpu backends) it prints each operator type's best time over those runs too.
 #include "model/detector/graph_cpu.h"
 #include "model/io/npz.h"
@@ -14,6 +16,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <ctime>
 #include <fstream>
 #include <iterator>
 #include <map>
@@ -66,6 +69,12 @@ std::unique_ptr<Backend> make_backend(const std::string& name, const tflite::Mod
   throw InputError("--backend " + name + ": expected one of cpu, cpu-plain");
 }
 
+double cpu_ms() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return double(t.tv_sec) * 1e3 + double(t.tv_nsec) * 1e-6;
+}
+
 Array read_npy(const std::string& path) {
   std::ifstream f(path, std::ios::binary);
   if (!f) throw InputError(path + ": cannot open");
@@ -100,16 +109,25 @@ int main(int argc, char** argv) {
     auto b = make_backend(backend, m, int(x.shape[0]));
     b->run(xv.data());
     if (repeat > 0) {
-      std::vector<double> ms;
+      std::vector<double> ms, cpu;
       for (int r = 0; r < repeat; ++r) {
+        const double c0 = cpu_ms();
         const auto t0 = std::chrono::steady_clock::now();
         b->run(xv.data());
         ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+        cpu.push_back(cpu_ms() - c0);
       }
-      std::string list;
-      for (double v : ms) list += (list.empty() ? "" : ", ") + std::to_string(v);
-      std::sort(ms.begin(), ms.end());
-      std::printf("{\"ms\": [%s], \"median_ms\": %f}\n", list.c_str(), ms[ms.size() / 2]);
+      auto list = [](const std::vector<double>& v) {
+        std::string l;
+        for (double x : v) l += (l.empty() ? "" : ", ") + std::to_string(x);
+        return l;
+      };
+      auto median = [](std::vector<double> v) {
+        std::sort(v.begin(), v.end());
+        return v[v.size() / 2];
+      };
+      std::printf("{\"ms\": [%s], \"median_ms\": %f, \"cpu_ms\": [%s], \"median_cpu_ms\": %f}\n",
+                  list(ms).c_str(), median(ms), list(cpu).c_str(), median(cpu));
       std::vector<double> step, best;
       std::vector<std::string> labels;
       for (int r = 0; profile && r < repeat && b->profile(xv.data(), &step, &labels); ++r) {

@@ -1,5 +1,6 @@
 #include "model/detector/depthwise_cpu.h"
 
+#include "model/detector/cpu_pool.h"
 #include "model/detector/epilogue_simd.h"
 
 #include <algorithm>
@@ -103,8 +104,7 @@ void depthwise_conv(const float* x, ref::Nhwc xs, const float* w, ref::Nhwc ys,
   while (ox_hi < ys.w && ox_hi * win.stride_w - g.pad_x + win.kw <= xs.w) ++ox_hi;
   const long rows = long(ys.n) * ys.h;
   const bool threads = double(ys.size()) * win.kh * win.kw > 1e5;
-#pragma omp parallel for schedule(dynamic) if (threads)
-  for (long r = 0; r < rows; ++r) {
+  parallel_for(rows, [&](long r) {
     const int n = int(r / ys.h), oy = int(r % ys.h);
     const int iy0 = oy * win.stride_h - g.pad_y;
     const int ky0 = std::max(0, -iy0), ky1 = std::min(win.kh, xs.h - iy0);
@@ -116,7 +116,7 @@ void depthwise_conv(const float* x, ref::Nhwc xs, const float* w, ref::Nhwc ys,
     for (; ox + kPix <= ox_hi; ox += kPix)
       interior_block(x, w, g, n, oy, ky0, ky1, ox, yrow + size_t(ox) * C, e, res_at(ox));
     for (; ox < ys.w; ++ox) edge_pixel(x, w, g, n, oy, ky0, ky1, ox, yrow + size_t(ox) * C, e, res_at(ox));
-  }
+  }, threads);
 }
 
 }  // namespace haptic::detector

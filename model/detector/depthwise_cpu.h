@@ -2,7 +2,7 @@
 // The detector CPU path's depthwise convolution (multiplier 1, TFLite SAME/VALID padding) with
 // the fused epilogue: four output pixels × one packet of channels held in registers over all
 // KH×KW taps (one filter load feeds four FMAs), borders and channel tails by the same sums
-// with bounds checks; OpenMP over output rows.
+// with bounds checks; output rows split over the thread pool (cpu_pool.h).
 #include "model/detector/gemm_epilogue.h"
 #include "model/ref/conv_ref.h"
 

@@ -1,5 +1,6 @@
 #include "model/detector/gemm_epilogue.h"
 
+#include "model/detector/cpu_pool.h"
 #include "model/detector/epilogue_simd.h"
 
 #include <algorithm>
@@ -77,24 +78,21 @@ void run_tasks(size_t M, const PackedWeights& W, float* Y, const Epilogue& e, si
   const float* Wp = W.data.data();
   const long tasks = long((M + kRowsPerTask - 1) / kRowsPerTask);
   const bool threads = double(M) * O * K > 2e5;
-#pragma omp parallel if (threads)
-  {
-    std::vector<float> local(local_floats);
-#pragma omp for schedule(dynamic)
-    for (long t = 0; t < tasks; ++t) {
-      const size_t r0 = size_t(t) * kRowsPerTask, r1 = std::min(M, r0 + kRowsPerTask);
-      size_t ldx = 0;
-      const float* X = rows(r0, r1, local.data(), &ldx);
-      for (int pn = 0; pn < panels; ++pn) {
-        const int c0 = pn * kPanel, width = std::min(kPanel, O - c0);
-        const float* wp = Wp + size_t(pn) * K * kPanel;
-        for (size_t r = r0; r < r1; r += kRows) {
-          const int R = int(std::min<size_t>(kRows, r1 - r));
-          kBlocks[R](X + (r - r0) * ldx, ldx, K, wp, Y + r * size_t(O), size_t(O), c0, width, e, r);
-        }
+  parallel_for(tasks, [&](long t) {
+    thread_local std::vector<float> local;  // this thread's gathered rows
+    if (local.size() < local_floats) local.resize(local_floats);
+    const size_t r0 = size_t(t) * kRowsPerTask, r1 = std::min(M, r0 + kRowsPerTask);
+    size_t ldx = 0;
+    const float* X = rows(r0, r1, local.data(), &ldx);
+    for (int pn = 0; pn < panels; ++pn) {
+      const int c0 = pn * kPanel, width = std::min(kPanel, O - c0);
+      const float* wp = Wp + size_t(pn) * K * kPanel;
+      for (size_t r = r0; r < r1; r += kRows) {
+        const int R = int(std::min<size_t>(kRows, r1 - r));
+        kBlocks[R](X + (r - r0) * ldx, ldx, K, wp, Y + r * size_t(O), size_t(O), c0, width, e, r);
       }
     }
-  }
+  }, threads);
 }
 
 }  // namespace

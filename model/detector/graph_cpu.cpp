@@ -1,5 +1,6 @@
 #include "model/detector/graph_cpu.h"
 
+#include "model/detector/cpu_pool.h"
 #include "model/detector/depthwise_cpu.h"
 #include "model/detector/gemm_epilogue.h"
 
@@ -25,8 +26,7 @@ void max_pool_fast(const float* x, ref::Nhwc xs, float* y, ref::Nhwc ys, const r
   const int C = xs.c;
   const long rows = long(ys.n) * ys.h;
   const float six = 6.f;
-#pragma omp parallel for schedule(dynamic) if (ys.size() * win.kh * win.kw > 100000)
-  for (long r = 0; r < rows; ++r) {
+  parallel_for(rows, [&](long r) {
     const int n = int(r / ys.h), oy = int(r % ys.h);
     const int iy0 = oy * win.stride_h - py;
     const int ky0 = std::max(0, -iy0), ky1 = std::min(win.kh, xs.h - iy0);
@@ -48,7 +48,7 @@ void max_pool_fast(const float* x, ref::Nhwc xs, float* y, ref::Nhwc ys, const r
       if (win.act == tflite::Activation::Relu6)
         for (int c = 0; c < C; ++c) out[c] = std::min(out[c], six);
     }
-  }
+  }, ys.size() * win.kh * win.kw > 100000);
 }
 
 }  // namespace

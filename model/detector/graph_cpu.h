@@ -7,7 +7,7 @@
 //          epilogue in registers (gemm_epilogue.h), other full convolutions as im2col + the
 //          same product, depthwise convolutions direct and
 //          vectorised along channels, bias / activation / residual ADD / PReLU applied in one
-//          epilogue pass; OpenMP over rows (OMP_NUM_THREADS threads).
+//          epilogue pass; rows split over the detector's thread pool (cpu_pool.h; OMP_NUM_THREADS threads).
 // Weights are widened from fp16 once, at construction; the model may be dropped afterwards.
 #include "model/detector/gemm_epilogue.h"
 #include "model/detector/graph_plan.h"
