@@ -7,6 +7,7 @@
 // so each is within about K·eps·Σ|xᵢwᵢ| of the exact sum and they differ by at most twice
 // that. Σ|xᵢwᵢ| (plus |bias| and |residual|) is computed per element by running the plain
 // conv on |x| and |w|; the epilogue's ReLU6 / PReLU have slope ≤ max(1, |alpha|) ≤ 1 here.
+#include "model/detector/cpu_pool.h"
 #include "model/detector/graph_cpu.h"
 #include "model/ref/conv_ref.h"
 #include "tests/detector_testgraphs.h"
@@ -17,7 +18,9 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <atomic>
 #include <string>
+#include <thread>
 #include <vector>
 
 namespace haptic {
@@ -141,6 +144,27 @@ TEST(GraphCpu, ConvBlocksOnOddSizes) {
           if (s == 1 && p == Padding::Same)
             check_block({h, w, 6, 6, k, s, p, Activation::Relu, false, true}, 2);
         }
+}
+
+TEST(GraphCpu, PoolRunsEveryIndexOnce) {
+  // Many short jobs back to back (as a graph's steps are), from two threads at once: each
+  // index of each job runs exactly once whichever thread claims it.
+  auto jobs = [](int seed, bool* ok) {
+    for (int j = 0; j < 300; ++j) {
+      const long n = 1 + (j * 37 + seed) % 97;
+      std::vector<std::atomic<int>> hits(static_cast<size_t>(n));
+      detector::parallel_for(n, [&](long i) { hits[size_t(i)].fetch_add(1); });
+      for (auto& h : hits)
+        if (h.load() != 1) *ok = false;
+    }
+  };
+  bool ok1 = true, ok2 = true;
+  std::thread other(jobs, 5, &ok2);
+  jobs(0, &ok1);
+  other.join();
+  EXPECT_TRUE(ok1);
+  EXPECT_TRUE(ok2);
+  EXPECT_GE(detector::pool_threads(), 1);
 }
 
 TEST(GraphCpu, MaxPoolFastMatchesPlain) {
