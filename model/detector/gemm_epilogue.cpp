@@ -14,7 +14,7 @@ namespace {
 using namespace simd;
 constexpr int kRows = 6;                           // rows of Y per register block
 constexpr int kPanel = 2 * L;                      // columns of Y per register block
-constexpr size_t kRowsPerTask = 96;                // rows of Y per OpenMP chunk (16 blocks)
+constexpr size_t kRowsPerTask = 96;                // rows of Y per pool task (16 blocks)
 
 // R rows (R ≤ kRows) × one panel: sums over K in registers, then the epilogue and the store.
 template <int R>

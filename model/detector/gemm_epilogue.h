@@ -5,8 +5,8 @@
 // (M up to 25 088 pixels, O and K from 2 to 1152), where a general BLAS spends much of its
 // time packing and threading (measured here: OpenBLAS 13–30 GFLOP/s per core on these
 // shapes); this kernel keeps a 6-row × 2-packet block of Y in registers over the whole K, with
-// W packed once at load, applies the epilogue on the registers, and splits M over OpenMP
-// threads. Written on Eigen's packet layer, so it is AVX2+FMA, AVX-512 or SSE as the build
+// W packed once at load, applies the epilogue on the registers, and splits M over the
+// detector's thread pool (cpu_pool.h). Written on Eigen's packet layer, so it is AVX2+FMA, AVX-512 or SSE as the build
 // targets (the project's CPU code convention), never hand-picked intrinsics.
 #include "model/io/tflite.h"
 #include "model/ref/conv_ref.h"

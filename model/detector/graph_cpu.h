@@ -4,10 +4,11 @@
 //   Plain  the unfused plan, each step by the plain operators of model/ref/conv_ref.h (the
 //          twin the fast path and the Vulkan kernels are tested against);
 //   Fast   the fused plan: 1x1 convolutions as one matrix product over all pixels with the
-//          epilogue in registers (gemm_epilogue.h), other full convolutions as im2col + the
-//          same product, depthwise convolutions direct and
-//          vectorised along channels, bias / activation / residual ADD / PReLU applied in one
-//          epilogue pass; rows split over the detector's thread pool (cpu_pool.h; OMP_NUM_THREADS threads).
+//          epilogue (bias / activation / residual ADD / PReLU) on the registers
+//          (gemm_epilogue.h), other full convolutions as the same product on implicitly
+//          im2col'd patches, depthwise convolutions register-blocked along channels
+//          (depthwise_cpu.h); rows split over the detector's thread pool (cpu_pool.h,
+//          OMP_NUM_THREADS threads).
 // Weights are widened from fp16 once, at construction; the model may be dropped afterwards.
 #include "model/detector/gemm_epilogue.h"
 #include "model/detector/graph_plan.h"
