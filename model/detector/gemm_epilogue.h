@@ -6,8 +6,9 @@
 // time packing and threading (measured here: OpenBLAS 13–30 GFLOP/s per core on these
 // shapes); this kernel keeps a 6-row × 2-packet block of Y in registers over the whole K, with
 // W packed once at load, applies the epilogue on the registers, and splits M over the
-// detector's thread pool (cpu_pool.h). Written on Eigen's packet layer, so it is AVX2+FMA, AVX-512 or SSE as the build
-// targets (the project's CPU code convention), never hand-picked intrinsics.
+// detector's thread pool (cpu_pool.h). Written on Eigen's packet layer, so it is AVX2+FMA,
+// AVX-512 or SSE as the build targets (the project's CPU code convention; checked with a
+// build without -march=native: 4-float packets, same results), never hand-picked intrinsics.
 #include "model/io/tflite.h"
 #include "model/ref/conv_ref.h"
 
