@@ -171,6 +171,12 @@ TEST(GraphPlan, WrongFileShapesNamed) {
     EXPECT_NE(e.find("op 4 (ADD)"), std::string::npos) << e;
   }
   {
+    auto m = palm_like();  // an input too large for any batch (2^31 elements)
+    m.tensors[size_t(m.inputs[0])].shape = {1, 32768, 32768, 2};
+    const std::string e = test::error_of([&] { detector::plan_graph(m, 1); });
+    EXPECT_NE(e.find("2^30"), std::string::npos) << e;
+  }
+  {
     auto m = landmark_like();
     m.ops[1].inputs[1] = 0;  // MEAN axes from an activation
     const std::string e = test::error_of([&] { detector::plan_graph(m, 1); });

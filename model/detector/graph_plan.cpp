@@ -92,6 +92,14 @@ class Planner {
       throw InputError(m_.where + ": " + (op_ >= 0 ? op_label(m_, op_) + ": " : "") + role +
                        " " + tname(i) + ": expected a leading batch dimension of 1");
     tp.dims[0] = p_.batch;
+    // Bounded so every extent and index of the kernels fits an int (and no file can make the
+    // arena absurd): 2^30 floats (4 GiB) per activation for the whole batch.
+    double n = 1;
+    for (int v : tp.dims) n *= double(std::max(v, 0));
+    if (n > double(1 << 30))
+      throw InputError(m_.where + ": " + (op_ >= 0 ? op_label(m_, op_) + ": " : "") + role + " " +
+                       tname(i) + ": " + std::to_string(p_.batch) +
+                       " images of it exceed 2^30 elements");
     tp.count = count_of(tp.dims);
   }
 
