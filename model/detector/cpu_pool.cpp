@@ -21,7 +21,8 @@ namespace {
 constexpr auto kSpin = std::chrono::microseconds(50);
 
 // One job at a time: `next_` holds the job's generation (high 32 bits) and its next index
-// (low 32 bits), so a worker claims an index of the current job only (a compare-and-swap),
+// (low 32 bits; n < 2^32 − 1), so a worker claims an index of the current job only (a
+// compare-and-swap, with f_ and n_ read between its load of next_ and the swap),
 // and a worker that wakes late, after the job is done, claims nothing and delays no one. The
 // caller waits only for indices that were claimed.
 class Pool {
@@ -42,6 +43,10 @@ class Pool {
 
   void run(long n, const std::function<void(long)>& f) {
     const uint64_t gen = (next_.load() >> 32) + 1;
+    // First close every claim: a worker still holding a value of the last job fails its
+    // compare-and-swap, and one reading this sentinel finds no index left (i ≥ any n), so
+    // none can pair the new f_ / n_ with an old index while they are being written.
+    next_.store((gen << 32) | 0xffffffffu);
     f_.store(&f);
     n_.store(n);
     completed_.store(0);
@@ -119,7 +124,7 @@ int pool_threads() { return pool().workers() + 1; }
 
 void parallel_for(long n, const std::function<void(long)>& f, bool parallel) {
   Pool& p = pool();
-  if (!parallel || n < 2 || p.workers() == 0) {
+  if (!parallel || n < 2 || n >= long(0xffffffffu) || p.workers() == 0) {
     for (long i = 0; i < n; ++i) f(i);
     return;
   }

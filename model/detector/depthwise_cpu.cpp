@@ -59,15 +59,16 @@ inline void interior_block(const float* x, const float* w, const Geometry& g, in
     }
 }
 
-// The same for stride 1 and a KW known at compile time: the kPix + KW − 1 input packets of a
-// filter row are loaded once and each feeds up to KW FMAs (the generic block reloads them per
-// tap, which makes it load-bound).
-template <int KW>
-inline void interior_block_s1(const float* x, const float* w, const Geometry& g, int n, int oy,
+// The same for a stride S and KW known at compile time: the S·(kPix − 1) + KW input packets of
+// a filter row are loaded once and each feeds up to KW FMAs (the generic block reloads them
+// per tap, which makes it load-bound).
+template <int KW, int S>
+inline void interior_block_fixed(const float* x, const float* w, const Geometry& g, int n, int oy,
                               int ky0, int ky1, int ox, float* y, const Epilogue& e,
                               const float* res) {
   const int C = g.xs.c;
-  const int ix0 = ox - g.pad_x;
+  const int ix0 = ox * S - g.pad_x;
+  constexpr int kSpan = S * (kPix - 1) + KW;
   Epilogue rest = e;
   rest.bias = nullptr;
   for (int c = 0; c + L <= C; c += L) {
@@ -78,11 +79,11 @@ inline void interior_block_s1(const float* x, const float* w, const Geometry& g,
       const int iy = oy * g.win.stride_h - g.pad_y + ky;
       const float* xr = x + ((size_t(n) * g.xs.h + iy) * g.xs.w + ix0) * C + c;
       const float* wr = w + size_t(ky) * KW * C + c;
-      P xv[kPix + KW - 1];
-      for (int m = 0; m < kPix + KW - 1; ++m) xv[m] = ei::ploadu<P>(xr + size_t(m) * C);
+      P xv[kSpan];
+      for (int m = 0; m < kSpan; ++m) xv[m] = ei::ploadu<P>(xr + size_t(m) * C);
       for (int kx = 0; kx < KW; ++kx) {
         const P wv = ei::ploadu<P>(wr + size_t(kx) * C);
-        for (int j = 0; j < kPix; ++j) acc[j] = ei::pmadd(xv[j + kx], wv, acc[j]);
+        for (int j = 0; j < kPix; ++j) acc[j] = ei::pmadd(xv[S * j + kx], wv, acc[j]);
       }
     }
     for (int j = 0; j < kPix; ++j)
@@ -135,8 +136,9 @@ void depthwise_conv(const float* x, ref::Nhwc xs, const float* w, ref::Nhwc ys,
   int ox_hi = ox_lo;  // one past the last interior column
   while (ox_hi < ys.w && ox_hi * win.stride_w - g.pad_x + win.kw <= xs.w) ++ox_hi;
   const long rows = long(ys.n) * ys.h;
-  // The register-reuse kernels: stride 1, KW 3 or 5, channels a multiple of the packet.
-  const int s1_kw = win.stride_w == 1 && C % L == 0 && (win.kw == 3 || win.kw == 5) ? win.kw : 0;
+  // The register-reuse kernels: KW 3 or 5, stride 1 or 2, channels a multiple of the packet.
+  const bool fixable = C % L == 0 && (win.kw == 3 || win.kw == 5) && win.stride_w <= 2;
+  const int fixed = fixable ? win.kw * 10 + win.stride_w : 0;
   const bool threads = double(ys.size()) * win.kh * win.kw > 1e5;
   parallel_for(rows, [&](long r) {
     const int n = int(r / ys.h), oy = int(r % ys.h);
@@ -149,9 +151,13 @@ void depthwise_conv(const float* x, ref::Nhwc xs, const float* w, ref::Nhwc ys,
     for (; ox < ox_lo; ++ox) edge_pixel(x, w, g, n, oy, ky0, ky1, ox, yrow + size_t(ox) * C, e, res_at(ox));
     for (; ox + kPix <= ox_hi; ox += kPix) {
       float* yp = yrow + size_t(ox) * C;
-      if (s1_kw == 3) interior_block_s1<3>(x, w, g, n, oy, ky0, ky1, ox, yp, e, res_at(ox));
-      else if (s1_kw == 5) interior_block_s1<5>(x, w, g, n, oy, ky0, ky1, ox, yp, e, res_at(ox));
-      else interior_block(x, w, g, n, oy, ky0, ky1, ox, yp, e, res_at(ox));
+      switch (fixed) {
+        case 31: interior_block_fixed<3, 1>(x, w, g, n, oy, ky0, ky1, ox, yp, e, res_at(ox)); break;
+        case 51: interior_block_fixed<5, 1>(x, w, g, n, oy, ky0, ky1, ox, yp, e, res_at(ox)); break;
+        case 32: interior_block_fixed<3, 2>(x, w, g, n, oy, ky0, ky1, ox, yp, e, res_at(ox)); break;
+        case 52: interior_block_fixed<5, 2>(x, w, g, n, oy, ky0, ky1, ox, yp, e, res_at(ox)); break;
+        default: interior_block(x, w, g, n, oy, ky0, ky1, ox, yp, e, res_at(ox));
+      }
     }
     for (; ox < ys.w; ++ox) edge_pixel(x, w, g, n, oy, ky0, ky1, ox, yrow + size_t(ox) * C, e, res_at(ox));
   }, threads);
