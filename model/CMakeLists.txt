@@ -1,6 +1,7 @@
 # Three layers, each its own library:
 #   haptic_formats  file formats, weights, configuration, the hand-model data (no Eigen, no Vulkan)
 #   haptic_ref      the CPU reference path (Eigen only, on top of the formats)
+#   haptic_detector the detector graphs' plan and CPU executor (on haptic_ref; no Vulkan)
 #   haptic_model    the network and MANO on Vulkan (engine + kernels), checked against haptic_ref
 file(GLOB HAPTIC_FORMATS_SRC CONFIGURE_DEPENDS io/*.cpp mano/*.cpp)
 # The TFLite reader's accessors and verifier come from our subset of the schema, compiled by
@@ -28,11 +29,15 @@ pkg_check_modules(OPENBLAS REQUIRED IMPORTED_TARGET openblas)
 target_link_libraries(haptic_ref PUBLIC haptic_formats Eigen3::Eigen OpenMP::OpenMP_CXX
                       PRIVATE PkgConfig::OPENBLAS)
 
+add_library(haptic_detector STATIC detector/graph_plan.cpp detector/graph_cpu.cpp
+            detector/gemm_epilogue.cpp detector/depthwise_cpu.cpp detector/cpu_pool.cpp)
+target_link_libraries(haptic_detector PUBLIC haptic_ref OpenMP::OpenMP_CXX)
+
 file(GLOB HAPTIC_MODEL_SRC CONFIGURE_DEPENDS *.cpp ops/*.cpp)
 list(REMOVE_ITEM HAPTIC_MODEL_SRC "${CMAKE_CURRENT_SOURCE_DIR}/config.cpp"
      "${CMAKE_CURRENT_SOURCE_DIR}/network_io.cpp")
 add_library(haptic_model STATIC ${HAPTIC_MODEL_SRC})
-target_link_libraries(haptic_model PUBLIC haptic_ref haptic_engine haptic_kernels)
+target_link_libraries(haptic_model PUBLIC haptic_ref haptic_detector haptic_engine haptic_kernels)
 
 # SHA-256 (model/io/sha256.cpp) from OpenSSL's libcrypto, which libzip already brings in.
 find_package(OpenSSL REQUIRED COMPONENTS Crypto)

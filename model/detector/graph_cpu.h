@@ -1,0 +1,61 @@
+#pragma once
+// The CPU backend of the detector graphs: a GraphPlan executed step by step over its arena.
+// Two paths over the same plan semantics:
+//   Plain  the unfused plan, each step by the plain operators of model/ref/conv_ref.h (the
+//          twin the fast path and the Vulkan kernels are tested against);
+//   Fast   the fused plan: 1x1 convolutions as one matrix product over all pixels with the
+//          epilogue (bias / activation / residual ADD / PReLU) on the registers
+//          (gemm_epilogue.h), other full convolutions as the same product on implicitly
+//          im2col'd patches, depthwise convolutions register-blocked along channels
+//          (depthwise_cpu.h); rows split over the detector's thread pool (cpu_pool.h,
+//          OMP_NUM_THREADS threads).
+// Weights are widened from fp16 once, at construction; the model may be dropped afterwards.
+#include "model/detector/gemm_epilogue.h"
+#include "model/detector/graph_plan.h"
+#include "model/io/tflite.h"
+
+#include <span>
+#include <vector>
+
+namespace haptic::detector {
+
+enum class CpuPath { Plain, Fast };
+
+class GraphCpu {
+ public:
+  GraphCpu(const tflite::Model& m, int batch, CpuPath path = CpuPath::Fast);
+
+  const GraphPlan& plan() const { return plan_; }
+  int batch() const { return plan_.batch; }
+  CpuPath path() const { return path_; }
+  // Elements of the graph input for the whole batch (N·H·W·C, NHWC).
+  size_t input_size() const;
+
+  // Runs the graph on the first `images` (1 ≤ images ≤ batch(); -1: all) images of `input`
+  // (images · input_size() / batch() floats): the plan's buffers serve any smaller batch, as
+  // every operator works image by image. Outputs stay valid until the next run. With
+  // step_ms, each step's wall time in ms is stored there (plan().steps order).
+  void run(const float* input, int images = -1, std::vector<double>* step_ms = nullptr);
+  int output_count() const { return int(plan_.outputs.size()); }
+  // Graph output k (the file's order) of the last run's images: dims with the images first.
+  std::span<const float> output(int k) const;
+  std::vector<int> output_dims(int k) const;
+
+ private:
+  struct Consts {
+    std::vector<float> w, b, alpha;  // widened weights, bias, PReLU alpha
+    PackedWeights packed;            // the fast path's conv / FC weights
+  };
+  void run_plain(const Step& s, const Consts& c);
+  void run_fast(const Step& s, const Consts& c);
+  Step for_images(const Step& s) const;  // s with its batch extents scaled to images_
+  float* buf(int tensor) { return arena_.data() + plan_.tensor(tensor).offset; }
+
+  CpuPath path_;
+  GraphPlan plan_;
+  std::vector<Consts> consts_;  // per step
+  std::vector<float> arena_;
+  int images_ = 0;  // of the last run
+};
+
+}  // namespace haptic::detector
