@@ -1,0 +1,153 @@
+// CONV_2D and DEPTHWISE_CONV_2D of the detector graphs (kernels/conv2d_lp.comp,
+// conv2d_tiled.comp, depthwise.comp).
+#include "model/ops/detector_ops.h"
+
+#include <algorithm>
+#include <stdexcept>
+#include <string>
+
+namespace haptic::ops {
+
+namespace {
+
+struct ConvPush {
+  uint32_t N, H, W, I, OH, OW, O, KH, KW, SH, SW, PT, PL;
+};
+struct DwPush {
+  uint32_t N, H, W, CV, OH, OW, KH, SH, PT, PL;
+};
+
+std::string dims(ref::Nhwc s) {
+  return std::to_string(s.n) + "x" + std::to_string(s.h) + "x" + std::to_string(s.w) + "x" +
+         std::to_string(s.c);
+}
+
+// TFLite's padding of one axis (see model/ref/conv_ref.h), computed here on its own so that the
+// twin tests compare two independent derivations.
+struct Axis {
+  int out, before;
+};
+Axis axis(int in, int k, int s, tflite::Padding p) {
+  if (p == tflite::Padding::Valid) return {(in - k) / s + 1, 0};
+  const int out = (in + s - 1) / s;
+  return {out, std::max((out - 1) * s + k - in, 0) / 2};
+}
+
+void need(const Slice& s, size_t bytes, const char* what, const char* label) {
+  if (!s || s.size < bytes)
+    throw std::invalid_argument(std::string(label) + ": " + what + " buffer holds " +
+                                std::to_string(s ? s.size : 0) + " bytes, " +
+                                std::to_string(bytes) + " needed");
+}
+
+// Spatial output and padding, checked against ys.
+std::pair<Axis, Axis> window(const ref::Nhwc& xs, const ref::Nhwc& ys, const ref::Window& w,
+                             const char* label) {
+  if (w.kh <= 0 || w.kw <= 0 || w.stride_h <= 0 || w.stride_w <= 0 || xs.size() == 0)
+    throw std::invalid_argument(std::string(label) + ": empty input or window");
+  const Axis h = axis(xs.h, w.kh, w.stride_h, w.padding), x = axis(xs.w, w.kw, w.stride_w, w.padding);
+  if (h.out <= 0 || x.out <= 0 || ys.n != xs.n || ys.h != h.out || ys.w != x.out)
+    throw std::invalid_argument(std::string(label) + ": output " + dims(ys) + " does not follow from input " +
+                                dims(xs) + " and a " + std::to_string(w.kh) + "x" + std::to_string(w.kw) +
+                                " window of stride " + std::to_string(w.stride_h) + "x" +
+                                std::to_string(w.stride_w));
+  return {h, x};
+}
+
+void check_epilogue(const Epilogue& ep, const ref::Nhwc& ys, const char* label) {
+  if (ep.bias) need(ep.bias, size_t(ys.c) * 4, "bias", label);
+  if (ep.alpha) need(ep.alpha, size_t(ys.c) * 4, "alpha", label);
+  if (ep.res) need(ep.res, ys.size() * 4, "residual", label);
+}
+
+uint32_t act_id(Activation a) { return static_cast<uint32_t>(a); }
+
+// Workgroup rows past the y limit spill into z.
+std::pair<uint32_t, uint32_t> rows_yz(const Gpu& g, uint64_t rows) {
+  const uint64_t ly = g.ctx.limits().maxComputeWorkGroupCount[1];
+  const uint64_t gy = std::max<uint64_t>(std::min(rows, ly), 1);
+  return {static_cast<uint32_t>(gy), static_cast<uint32_t>((rows + gy - 1) / gy)};
+}
+
+}  // namespace
+
+ConvKernel conv_family(const hvk::DeviceInfo& d, ConvKernel requested) {
+  if (requested != ConvKernel::Auto) return requested;
+  return d.type == "cpu" ? ConvKernel::Lanes : ConvKernel::Tiled;
+}
+
+void conv2d(Gpu& g, const Conv2D& a, const char* label) {
+  const auto [h, w] = window(a.xs, a.ys, a.win, label);
+  const int I = a.xs.c, O = a.ys.c;
+  if (O <= 0) throw std::invalid_argument(std::string(label) + ": no output channels");
+  need(a.x, a.xs.size() * 4, "input", label);
+  need(a.y, a.ys.size() * 4, "output", label);
+  need(a.w, (size_t(O) * a.win.kh * a.win.kw * I * 2 + 3) / 4 * 4, "fp16 filter", label);
+  check_epilogue(a.ep, a.ys, label);
+  const Epilogue& ep = a.ep;
+  ConvPush push{uint32_t(a.xs.n), uint32_t(a.xs.h), uint32_t(a.xs.w), uint32_t(I),
+                uint32_t(a.ys.h), uint32_t(a.ys.w), uint32_t(O), uint32_t(a.win.kh),
+                uint32_t(a.win.kw), uint32_t(a.win.stride_h), uint32_t(a.win.stride_w),
+                uint32_t(h.before), uint32_t(w.before)};
+  const uint64_t M = uint64_t(a.ys.n) * a.ys.h * a.ys.w;
+  const uint32_t flags[] = {ep.bias ? 1u : 0u, act_id(ep.act), ep.res ? 1u : 0u, act_id(ep.res_act),
+                            ep.alpha ? 1u : 0u};
+  const std::initializer_list<hvk::Binding> b = {
+      hvk::in(a.x), hvk::in(a.w), hvk::in(ep.bias ? ep.bias : g.dummy),
+      hvk::in(ep.alpha ? ep.alpha : g.dummy), hvk::in(ep.res ? ep.res : g.dummy), hvk::out(a.y)};
+
+  if (conv_family(g.ctx.info(), a.kernel) == ConvKernel::Tiled) {
+    const hvk::Pipeline& p = g.pipeline("conv2d_tiled", 6, sizeof(push),
+                                        {16u, 0u, 0u, flags[0], flags[1], flags[2], flags[3], flags[4]});
+    const auto [gy, gz] = rows_yz(g, (M + 63) / 64);
+    if (gz != 1) throw std::invalid_argument(std::string(label) + ": too many output pixels for one dispatch");
+    g.rec.dispatch(p, b, &push, sizeof(push), uint32_t((O + 63) / 64), gy, 1, label);
+    return;
+  }
+  // Lanes: 8 invocations along O (one SIMD vector of lavapipe's AVX2 lanes), TN channels each,
+  // TM pixels; the TM × TN block as large as pays before spills (see kernels/matmul_lp.comp),
+  // narrower TN where O is small so that few lanes idle.
+  const uint32_t lx = 8;
+  const uint32_t tn = std::clamp<uint32_t>((O + lx - 1) / lx, 1, 16);
+  const uint32_t tm = tn <= 4 ? 32 : 16;
+  const bool v4 = I % 4 == 0;
+  const hvk::Pipeline& p = g.pipeline(v4 ? "conv2d_lp_v4" : "conv2d_lp", 6, sizeof(push),
+                                      {lx, tm, tn, flags[0], flags[1], flags[2], flags[3], flags[4]});
+  const auto [gy, gz] = rows_yz(g, (M + tm - 1) / tm);
+  g.rec.dispatch(p, b, &push, sizeof(push), uint32_t((O + lx * tn - 1) / (lx * tn)), gy, gz, label);
+}
+
+void depthwise_conv2d(Gpu& g, const Depthwise& a, const char* label) {
+  const auto [h, w] = window(a.xs, a.ys, a.win, label);
+  const int C = a.xs.c;
+  if (a.ys.c != C)
+    throw std::invalid_argument(std::string(label) + ": output channels " + std::to_string(a.ys.c) +
+                                " differ from input channels " + std::to_string(C) + " (multiplier 1 only)");
+  need(a.x, a.xs.size() * 4, "input", label);
+  need(a.y, a.ys.size() * 4, "output", label);
+  need(a.w, (size_t(C) * a.win.kh * a.win.kw * 2 + 3) / 4 * 4, "fp16 filter", label);
+  check_epilogue(a.ep, a.ys, label);
+  const Epilogue& ep = a.ep;
+  const bool v4 = C % 4 == 0;
+  const uint32_t cv = v4 ? C / 4 : C;
+  // CPU devices: 8 lanes along channel groups and 8 pixels per invocation, so each loaded input
+  // column serves up to KW taps; GPUs: one pixel per invocation, 64 channel groups per group.
+  const bool cpu = g.ctx.info().type == "cpu";
+  const uint32_t lx = cpu ? 8 : 64;
+  const uint32_t tp = cpu ? std::min<uint32_t>(8, a.ys.w) : 1;
+  DwPush push{uint32_t(a.xs.n), uint32_t(a.xs.h), uint32_t(a.xs.w), cv, uint32_t(a.ys.h),
+              uint32_t(a.ys.w), uint32_t(a.win.kh), uint32_t(a.win.stride_h), uint32_t(h.before),
+              uint32_t(w.before)};
+  const hvk::Pipeline& p =
+      g.pipeline(v4 ? "depthwise_v4" : "depthwise", 6, sizeof(push),
+                 {lx, tp, uint32_t(a.win.kw), uint32_t(a.win.stride_w), ep.bias ? 1u : 0u,
+                  act_id(ep.act), ep.res ? 1u : 0u, act_id(ep.res_act), ep.alpha ? 1u : 0u});
+  const uint64_t blocks = uint64_t(a.ys.n) * a.ys.h * ((a.ys.w + tp - 1) / tp);
+  const auto [gy, gz] = rows_yz(g, blocks);
+  g.rec.dispatch(p, {hvk::in(a.x), hvk::in(a.w), hvk::in(ep.bias ? ep.bias : g.dummy),
+                     hvk::in(ep.alpha ? ep.alpha : g.dummy), hvk::in(ep.res ? ep.res : g.dummy),
+                     hvk::out(a.y)},
+                 &push, sizeof(push), (cv + lx - 1) / lx, gy, gz, label);
+}
+
+}  // namespace haptic::ops
