@@ -24,3 +24,5 @@ list(REMOVE_ITEM HAPTIC_MODEL_SRC "${CMAKE_CURRENT_SOURCE_DIR}/config.cpp"
      "${CMAKE_CURRENT_SOURCE_DIR}/network_io.cpp")
 add_library(haptic_model STATIC ${HAPTIC_MODEL_SRC})
 target_link_libraries(haptic_model PUBLIC haptic_ref haptic_detector haptic_engine haptic_kernels)
+# The detector graphs on Vulkan (on the plan of haptic_detector and the ops of haptic_model).
+target_sources(haptic_model PRIVATE detector/graph_vk.cpp)
