@@ -8,6 +8,10 @@
 // odd channel counts) loads are scalar. Padded taps (TFLite SAME: PT/PL before, the rest
 // after) read zeros. No shared memory, no barriers.
 //
+// PIX turns the block around for few output channels (O < 128, where TN channels lx apart
+// would leave most lanes idle): neighbouring lanes then take neighbouring blocks of TM pixels
+// and each invocation TN consecutive channels, so the block stays TM×TN whatever O is.
+//
 // Epilogue: v = act(sum + bias); with a residual v = res_act(v + r); with PReLU
 // v = v ≥ 0 ? v : alpha[o]·v.
 #extension GL_GOOGLE_include_directive : require
@@ -21,6 +25,7 @@ layout(constant_id = 4) const int ACT = 0;
 layout(constant_id = 5) const bool HAS_RES = false;
 layout(constant_id = 6) const int RES_ACT = 0;
 layout(constant_id = 7) const bool HAS_PRELU = false;
+layout(constant_id = 8) const bool PIX = false;
 
 #ifdef VEC4
 layout(std430, binding = 0) readonly buffer XB { vec4 X[]; };
@@ -53,8 +58,11 @@ float w_at(uint e) {
 void main() {
   const uint lx = gl_WorkGroupSize.x;
   const uint M = p.N * p.OH * p.OW;
-  const uint o0 = gl_WorkGroupID.x * lx * TN + gl_LocalInvocationID.x;
-  const uint m0 = (gl_WorkGroupID.y + gl_WorkGroupID.z * gl_NumWorkGroups.y) * TM;
+  const uint row = gl_WorkGroupID.y + gl_WorkGroupID.z * gl_NumWorkGroups.y;
+  // Channels of this invocation: o0 + j·ostep.
+  const uint ostep = PIX ? 1 : lx;
+  const uint o0 = PIX ? row * TN : gl_WorkGroupID.x * lx * TN + gl_LocalInvocationID.x;
+  const uint m0 = PIX ? gl_GlobalInvocationID.x * TM : row * TM;
   if (m0 >= M || o0 >= p.O) return;
 
 #ifdef VEC4
@@ -77,7 +85,7 @@ void main() {
     for (int j = 0; j < TN; ++j) acc[i][j] = 0.0;
   }
   uint wr[TN];
-  for (int j = 0; j < TN; ++j) wr[j] = min(o0 + j * lx, p.O - 1) * KROW;
+  for (int j = 0; j < TN; ++j) wr[j] = min(o0 + j * ostep, p.O - 1) * KROW;
 
   for (uint kh = 0; kh < p.KH; ++kh)
     for (uint kw = 0; kw < p.KW; ++kw) {
@@ -118,7 +126,7 @@ void main() {
     uint m = m0 + i;
     if (m >= M) break;
     for (int j = 0; j < TN; ++j) {
-      uint o = o0 + j * lx;
+      uint o = o0 + j * ostep;
       if (o >= p.O) break;
       float v = acc[i][j];
       if (HAS_BIAS) v += bias[o];

@@ -9,7 +9,7 @@
 #extension GL_GOOGLE_include_directive : require
 #include "detector.glsl"
 
-layout(local_size_x_id = 0) in;
+layout(local_size_x_id = 0, local_size_y_id = 9) in;
 layout(constant_id = 1) const int TP = 1;
 layout(constant_id = 2) const int KW = 3;
 layout(constant_id = 3) const int SW = 1;
@@ -55,7 +55,9 @@ void main() {
   const uint cg = gl_GlobalInvocationID.x;
   if (cg >= p.CV) return;
   const uint blocks_w = (p.OW + TP - 1) / TP;
-  const uint blk = gl_WorkGroupID.y + gl_WorkGroupID.z * gl_NumWorkGroups.y;
+  // Pixel blocks along y (LY per workgroup, more groups past the y limit in z).
+  const uint blk = (gl_WorkGroupID.y + gl_WorkGroupID.z * gl_NumWorkGroups.y) * gl_WorkGroupSize.y +
+                   gl_LocalInvocationID.y;
   if (blk >= p.N * p.OH * blocks_w) return;
   const uint ow0 = (blk % blocks_w) * TP, t = blk / blocks_w;
   const uint oh = t % p.OH, n = t / p.OH;

@@ -86,6 +86,20 @@ double compare(const tflite::Model& m, int batch, uint64_t seed, ops::ConvKernel
     for (int r = 0; r < reps; ++r) vk.run(x.data());
     const double vk_ms = ms_since(t0) / reps / batch;
     if (std::getenv("HAPTIC_DETECTOR_PROFILE")) {
+      auto t1 = std::chrono::steady_clock::now();
+      vk.set_input(x.data());
+      const double in_ms = ms_since(t1);
+      t1 = std::chrono::steady_clock::now();
+      h.rec.begin();
+      vk.record();
+      const double rec_ms = ms_since(t1);
+      t1 = std::chrono::steady_clock::now();
+      h.rec.submit();
+      const double sub_ms = ms_since(t1);
+      t1 = std::chrono::steady_clock::now();
+      vk.fetch_outputs();
+      std::printf("  input %.2f ms, record %.2f ms, submit %.2f ms, outputs %.2f ms\n", in_ms, rec_ms,
+                  sub_ms, ms_since(t1));
       h.rec.set_profiling(true);
       vk.run(x.data());
       std::map<std::string, double> by_label;

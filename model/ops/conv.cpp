@@ -104,15 +104,27 @@ void conv2d(Gpu& g, const Conv2D& a, const char* label) {
     g.rec.dispatch(p, b, &push, sizeof(push), uint32_t((O + 63) / 64), gy, 1, label);
     return;
   }
-  // Lanes: 8 invocations along O (one SIMD vector of lavapipe's AVX2 lanes), TN channels each,
-  // TM pixels; the TM × TN block as large as pays before spills (see kernels/matmul_lp.comp),
-  // narrower TN where O is small so that few lanes idle.
+  // Lanes: 8 invocations (one SIMD vector of lavapipe's AVX2 lanes) and a TM × TN block of
+  // sums each, as large as pays before spills (see kernels/matmul_lp.comp). From 128 output
+  // channels the lanes run along O (TN channels 8 apart, TM = TN = 16); below, along pixels
+  // (PIX: TN consecutive channels, TN near 16 and dividing O as evenly as it can, TM up to
+  // 32 so the block keeps ~256 sums).
   const uint32_t lx = 8;
-  const uint32_t tn = std::clamp<uint32_t>((O + lx - 1) / lx, 1, 16);
-  const uint32_t tm = tn <= 4 ? 32 : 16;
+  const bool pix = O < 128;
+  const uint32_t tn = pix ? (O + (O + 15) / 16 - 1) / ((O + 15) / 16) : 16;
+  const uint32_t tm = pix ? std::min<uint32_t>(32, 256 / tn) : 16;
   const bool v4 = I % 4 == 0;
   const hvk::Pipeline& p = g.pipeline(v4 ? "conv2d_lp_v4" : "conv2d_lp", 6, sizeof(push),
-                                      {lx, tm, tn, flags[0], flags[1], flags[2], flags[3], flags[4]});
+                                      {lx, tm, tn, flags[0], flags[1], flags[2], flags[3], flags[4],
+                                       pix ? 1u : 0u});
+  if (pix) {
+    const uint64_t gx = (M + uint64_t(lx) * tm - 1) / (uint64_t(lx) * tm);
+    const auto [gy, gz] = rows_yz(g, (O + tn - 1) / tn);
+    if (gx > g.ctx.limits().maxComputeWorkGroupCount[0])
+      throw std::invalid_argument(std::string(label) + ": too many output pixels for one dispatch");
+    g.rec.dispatch(p, b, &push, sizeof(push), uint32_t(gx), gy, gz, label);
+    return;
+  }
   const auto [gy, gz] = rows_yz(g, (M + tm - 1) / tm);
   g.rec.dispatch(p, b, &push, sizeof(push), uint32_t((O + lx * tn - 1) / (lx * tn)), gy, gz, label);
 }
@@ -130,20 +142,23 @@ void depthwise_conv2d(Gpu& g, const Depthwise& a, const char* label) {
   const Epilogue& ep = a.ep;
   const bool v4 = C % 4 == 0;
   const uint32_t cv = v4 ? C / 4 : C;
-  // CPU devices: 8 lanes along channel groups and 8 pixels per invocation, so each loaded input
-  // column serves up to KW taps; GPUs: one pixel per invocation, 64 channel groups per group.
+  // CPU devices: 8 lanes along channel groups, 8 pixel blocks per workgroup (fewer, larger
+  // workgroups: lavapipe pays per workgroup too) and up to 16 pixels per invocation, split
+  // evenly along the row (24 = 2 × 12, not 16 + 8), so each loaded input column serves up to
+  // KW taps (measured on the palm graph: 4 pixels 1.5×, 8 pixels 1.1× the time of 16); GPUs: one pixel per invocation, 64 channel groups per workgroup.
   const bool cpu = g.ctx.info().type == "cpu";
-  const uint32_t lx = cpu ? 8 : 64;
-  const uint32_t tp = cpu ? std::min<uint32_t>(8, a.ys.w) : 1;
+  const uint32_t lx = cpu ? 8 : 64, ly = cpu ? 8 : 1;
+  const uint32_t ow = uint32_t(a.ys.w);
+  const uint32_t tp = cpu ? (ow + (ow + 15) / 16 - 1) / ((ow + 15) / 16) : 1;
   DwPush push{uint32_t(a.xs.n), uint32_t(a.xs.h), uint32_t(a.xs.w), cv, uint32_t(a.ys.h),
               uint32_t(a.ys.w), uint32_t(a.win.kh), uint32_t(a.win.stride_h), uint32_t(h.before),
               uint32_t(w.before)};
   const hvk::Pipeline& p =
       g.pipeline(v4 ? "depthwise_v4" : "depthwise", 6, sizeof(push),
                  {lx, tp, uint32_t(a.win.kw), uint32_t(a.win.stride_w), ep.bias ? 1u : 0u,
-                  act_id(ep.act), ep.res ? 1u : 0u, act_id(ep.res_act), ep.alpha ? 1u : 0u});
+                  act_id(ep.act), ep.res ? 1u : 0u, act_id(ep.res_act), ep.alpha ? 1u : 0u, ly});
   const uint64_t blocks = uint64_t(a.ys.n) * a.ys.h * ((a.ys.w + tp - 1) / tp);
-  const auto [gy, gz] = rows_yz(g, blocks);
+  const auto [gy, gz] = rows_yz(g, (blocks + ly - 1) / ly);
   g.rec.dispatch(p, {hvk::in(a.x), hvk::in(a.w), hvk::in(ep.bias ? ep.bias : g.dummy),
                      hvk::in(ep.alpha ? ep.alpha : g.dummy), hvk::in(ep.res ? ep.res : g.dummy),
                      hvk::out(a.y)},
