@@ -29,7 +29,8 @@ pkg_check_modules(OPENBLAS REQUIRED IMPORTED_TARGET openblas)
 target_link_libraries(haptic_ref PUBLIC haptic_formats Eigen3::Eigen OpenMP::OpenMP_CXX
                       PRIVATE PkgConfig::OPENBLAS)
 
-add_library(haptic_detector STATIC detector/graph_plan.cpp detector/graph_cpu.cpp)
+add_library(haptic_detector STATIC detector/graph_plan.cpp detector/graph_cpu.cpp
+            detector/gemm_epilogue.cpp detector/depthwise_cpu.cpp)
 target_link_libraries(haptic_detector PUBLIC haptic_ref OpenMP::OpenMP_CXX)
 
 file(GLOB HAPTIC_MODEL_SRC CONFIGURE_DEPENDS *.cpp ops/*.cpp)
@@ -39,3 +40,7 @@ add_library(haptic_model STATIC ${HAPTIC_MODEL_SRC})
 target_link_libraries(haptic_model PUBLIC haptic_ref haptic_detector haptic_engine haptic_kernels)
 # The detector graphs on Vulkan (on the plan of haptic_detector and the ops of haptic_model).
 target_sources(haptic_model PRIVATE detector/graph_vk.cpp)
+
+# SHA-256 (model/io/sha256.cpp) from OpenSSL's libcrypto, which libzip already brings in.
+find_package(OpenSSL REQUIRED COMPONENTS Crypto)
+target_link_libraries(haptic_formats PRIVATE OpenSSL::Crypto)

@@ -3,11 +3,13 @@
 // Two paths over the same plan semantics:
 //   Plain  the unfused plan, each step by the plain operators of model/ref/conv_ref.h (the
 //          twin the fast path and the Vulkan kernels are tested against);
-//   Fast   the fused plan: 1x1 convolutions as one GEMM over all pixels (model/ref/gemm.h),
-//          other full convolutions as im2col + GEMM, depthwise convolutions direct and
+//   Fast   the fused plan: 1x1 convolutions as one matrix product over all pixels with the
+//          epilogue in registers (gemm_epilogue.h), other full convolutions as im2col + the
+//          same product, depthwise convolutions direct and
 //          vectorised along channels, bias / activation / residual ADD / PReLU applied in one
 //          epilogue pass; OpenMP over rows (OMP_NUM_THREADS threads).
 // Weights are widened from fp16 once, at construction; the model may be dropped afterwards.
+#include "model/detector/gemm_epilogue.h"
 #include "model/detector/graph_plan.h"
 #include "model/io/tflite.h"
 
@@ -28,25 +30,31 @@ class GraphCpu {
   // Elements of the graph input for the whole batch (N·H·W·C, NHWC).
   size_t input_size() const;
 
-  // Runs the graph on `input` (input_size() floats). Outputs stay valid until the next run.
-  void run(const float* input);
+  // Runs the graph on the first `images` (1 ≤ images ≤ batch(); -1: all) images of `input`
+  // (images · input_size() / batch() floats): the plan's buffers serve any smaller batch, as
+  // every operator works image by image. Outputs stay valid until the next run. With
+  // step_ms, each step's wall time in ms is stored there (plan().steps order).
+  void run(const float* input, int images = -1, std::vector<double>* step_ms = nullptr);
   int output_count() const { return int(plan_.outputs.size()); }
-  // Graph output k (the file's order), all images: dims with the batch first.
+  // Graph output k (the file's order) of the last run's images: dims with the images first.
   std::span<const float> output(int k) const;
-  const std::vector<int>& output_dims(int k) const;
+  std::vector<int> output_dims(int k) const;
 
  private:
   struct Consts {
     std::vector<float> w, b, alpha;  // widened weights, bias, PReLU alpha
+    PackedWeights packed;            // the fast path's conv / FC weights
   };
   void run_plain(const Step& s, const Consts& c);
   void run_fast(const Step& s, const Consts& c);
+  Step for_images(const Step& s) const;  // s with its batch extents scaled to images_
   float* buf(int tensor) { return arena_.data() + plan_.tensor(tensor).offset; }
 
   CpuPath path_;
   GraphPlan plan_;
   std::vector<Consts> consts_;  // per step
-  std::vector<float> arena_, scratch_;
+  std::vector<float> arena_;
+  int images_ = 0;  // of the last run
 };
 
 }  // namespace haptic::detector
