@@ -1,10 +1,13 @@
-// detector_graph_run MODEL.tflite IN.npy OUT.npz [--backend cpu|cpu-plain] [--repeat R]
+// detector_graph_run MODEL.tflite IN.npy OUT.npz [--backend cpu|cpu-plain|vulkan] [--repeat R]
 // Runs one detector graph on a batch of images, for the tests that compare it with the
 // independent TFLite runner (tests/py/test_detector_models.py). IN.npy is float32
 // (N, H, W, C) NHWC as the model's input expects, for any N; OUT.npz holds each graph output
 // under its tensor name ("Identity", "Identity_1", ...) with the batch first. With --repeat R
 // it times R runs after one warm-up and prints {"ms": [...], "median_ms": m} on stdout.
+// --backend vulkan runs on the Vulkan device HAPTIC_VK_DEVICE picks (else the first by type);
+// a run is the whole batch in one command buffer, host transfers of input and outputs included.
 #include "model/detector/graph_cpu.h"
+#include "model/detector/graph_vk.h"
 #include "model/io/npz.h"
 #include "model/io/tflite.h"
 
@@ -42,13 +45,24 @@ struct CpuBackend : Backend {
   std::span<const float> output(int k) override { return g.output(k); }
 };
 
-const std::vector<std::string> kBackends = {"cpu", "cpu-plain"};
+struct VulkanBackend : Backend {
+  ops::Device dev;
+  detector::GraphVk g;
+  VulkanBackend(const tflite::Model& m, int batch) : g(m, dev, batch) {}
+  void run(const float* input) override { g.run(input); }
+  int output_count() const override { return g.output_count(); }
+  std::vector<int> output_dims(int k) const override { return g.output_dims(k); }
+  std::span<const float> output(int k) override { return g.output(k); }
+};
+
+const std::vector<std::string> kBackends = {"cpu", "cpu-plain", "vulkan"};
 
 // The one place a backend is chosen by name.
 std::unique_ptr<Backend> make_backend(const std::string& name, const tflite::Model& m, int batch) {
   if (name == "cpu") return std::make_unique<CpuBackend>(m, batch, detector::CpuPath::Fast);
   if (name == "cpu-plain") return std::make_unique<CpuBackend>(m, batch, detector::CpuPath::Plain);
-  throw InputError("--backend " + name + ": expected one of cpu, cpu-plain");
+  if (name == "vulkan") return std::make_unique<VulkanBackend>(m, batch);
+  throw InputError("--backend " + name + ": expected one of cpu, cpu-plain, vulkan");
 }
 
 Array read_npy(const std::string& path) {
@@ -67,7 +81,7 @@ int main(int argc, char** argv) {
   app.add_option("model", model_path, "the .tflite file")->required();
   app.add_option("input", in_path, "float32 (N,H,W,C) .npy")->required();
   app.add_option("output", out_path, "the .npz to write")->required();
-  app.add_option("--backend", backend, "cpu (fast path) or cpu-plain (the reference loops)")
+  app.add_option("--backend", backend, "cpu (fast path), cpu-plain (the reference loops) or vulkan")
       ->check(CLI::IsMember(kBackends));
   app.add_option("--repeat", repeat, "time this many runs after a warm-up")->check(CLI::NonNegativeNumber);
   CLI11_PARSE(app, argc, argv);
