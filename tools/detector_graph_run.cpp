@@ -116,6 +116,12 @@ int main(int argc, char** argv) {
           Array::f32(std::vector<int64_t>(d.begin(), d.end()), std::vector<float>(v.begin(), v.end()));
     }
     write_npz(out_path, out, false);
+    // With the validation layer on (HAPTIC_VK_VALIDATE=1, as the tests run it) any message fails.
+    if (backend == "vulkan" && hvk::validation_message_count() != 0) {
+      std::fprintf(stderr, "detector_graph_run: %llu Vulkan validation message(s)\n",
+                   static_cast<unsigned long long>(hvk::validation_message_count()));
+      return 1;
+    }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "detector_graph_run: %s\n", e.what());
     return 1;
