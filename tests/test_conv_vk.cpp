@@ -138,7 +138,7 @@ TEST_P(ConvVk, MatchesReference) {
   if (c.prelu) ep.alpha = h.upload(alpha);
   h.rec.begin();
   if (c.depthwise)
-    ops::depthwise_conv2d(h.gpu, {xd, xs, wd, yd, ys, win, ep});
+    ops::depthwise_conv2d(h.gpu, {xd, xs, wd, yd, ys, win, ep, c.kernel});
   else
     ops::conv2d(h.gpu, {xd, xs, wd, yd, ys, win, ep, c.kernel});
   h.rec.submit();
@@ -215,7 +215,8 @@ INSTANTIATE_TEST_SUITE_P(
 
 // Odd sizes: C % 4 != 0 (the scalar variants), H and W not multiples of any tile or block,
 // stride 2 on odd sizes, VALID with a remainder, batch 2, no bias, ReLU after a residual, and
-// the tiled GPU kernel forced (it runs on lavapipe too) on real and odd shapes.
+// the GPU kernels forced (they run on lavapipe too: the tiled conv, the one-pixel depthwise)
+// on real and odd shapes.
 INSTANTIATE_TEST_SUITE_P(
     Odd, ConvVk,
     testing::Values(
@@ -237,7 +238,12 @@ INSTANTIATE_TEST_SUITE_P(
         ConvCase{"odd", true, {1, 7, 9, 12}, 0, 5, 2, kSame, kNone, true, true, true},
         ConvCase{"odd", true, {2, 5, 17, 3}, 0, 5, 1, kSame, kNone, false},
         ConvCase{"odd", true, {1, 9, 10, 20}, 0, 3, 2, kValid, Activation::Relu},
-        ConvCase{"odd", true, {1, 1, 1, 4}, 0, 5, 1, kSame, kR6, true, false, true}),
+        ConvCase{"odd", true, {1, 1, 1, 4}, 0, 5, 1, kSame, kR6, true, false, true},
+        ConvCase{"odd", true, {1, 13, 11, 6}, 0, 3, 2, kSame, kR6, true, false, false, kNone, kTiled},
+        ConvCase{"odd", true, {1, 7, 9, 12}, 0, 5, 2, kSame, kNone, true, true, true, kNone, kTiled},
+        ConvCase{"odd", true, {2, 5, 17, 3}, 0, 5, 1, kSame, kNone, false, false, false, kNone, kTiled},
+        ConvCase{"dw12", true, {1, 12, 12, 256}, 0, 5, 1, kSame, kNone, true, false, false, kNone, kTiled},
+        ConvCase{"dw112s2", true, {1, 112, 112, 64}, 0, 3, 2, kSame, kR6, true, false, false, kNone, kTiled}),
     [](const auto& info) { return name(info.param); });
 
 // ---------------------------------------------------------------------------------------------

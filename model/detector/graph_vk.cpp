@@ -119,7 +119,7 @@ void GraphVk::record_step(const Step& s, const Consts& c) {
       if (s.type == OpType::Conv2D)
         ops::conv2d(g, {in(0), s.in, c.w, y, s.out, s.win, ep, kernel_}, name);
       else
-        ops::depthwise_conv2d(g, {in(0), s.in, c.w, y, s.out, s.win, ep}, name);
+        ops::depthwise_conv2d(g, {in(0), s.in, c.w, y, s.out, s.win, ep, kernel_}, name);
       break;
     }
     case OpType::FullyConnected: {

@@ -146,7 +146,7 @@ void depthwise_conv2d(Gpu& g, const Depthwise& a, const char* label) {
   // workgroups: lavapipe pays per workgroup too) and up to 16 pixels per invocation, split
   // evenly along the row (24 = 2 × 12, not 16 + 8), so each loaded input column serves up to
   // KW taps (measured on the palm graph: 4 pixels 1.5×, 8 pixels 1.1× the time of 16); GPUs: one pixel per invocation, 64 channel groups per workgroup.
-  const bool cpu = g.ctx.info().type == "cpu";
+  const bool cpu = conv_family(g.ctx.info(), a.kernel) == ConvKernel::Lanes;
   const uint32_t lx = cpu ? 8 : 64, ly = cpu ? 8 : 1;
   const uint32_t ow = uint32_t(a.ys.w);
   const uint32_t tp = cpu ? (ow + (ow + 15) / 16 - 1) / ((ow + 15) / 16) : 1;

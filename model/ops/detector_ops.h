@@ -25,7 +25,9 @@ struct Epilogue {
   Slice alpha;                              // (O) PReLU slopes, or empty
 };
 
-// Auto: Lanes on CPU devices, Tiled elsewhere; forcing one lets tests run both anywhere.
+// Auto: Lanes on CPU devices, Tiled elsewhere; forcing one lets tests run both anywhere. For a
+// depthwise conv (no GEMM) Tiled means the GPU shape: one pixel per invocation, 64 channel
+// groups per workgroup; Lanes: up to 16 pixels per invocation, 8 × 8 invocations.
 enum class ConvKernel { Auto, Lanes, Tiled };
 ConvKernel conv_family(const hvk::DeviceInfo& d, ConvKernel requested);
 
@@ -45,6 +47,7 @@ struct Depthwise {
   Slice y; ref::Nhwc ys;
   ref::Window win;
   Epilogue ep;
+  ConvKernel kernel = ConvKernel::Auto;
 };
 void depthwise_conv2d(Gpu& g, const Depthwise& a, const char* label = "depthwise");
 
