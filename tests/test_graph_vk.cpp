@@ -12,7 +12,10 @@
 // moves outputs by percent.
 //
 // The timings printed (ms per image, lavapipe with LP_NUM_THREADS as ctest sets it, vs the
-// CPU path's fast executor with OMP_NUM_THREADS) are informational.
+// CPU path's fast executor with OMP_NUM_THREADS) are informational: on a shared machine the
+// CPU path's OpenMP threads suffer most from other load, so compare with
+// tools/detector_graph_run --repeat. HAPTIC_DETECTOR_PROFILE=1 adds the device time per
+// operator type (and =2 per step, with GMAC/s) from the recorder's timestamps.
 #include "model/detector/graph_cpu.h"
 #include "model/detector/graph_vk.h"
 #include "model/io/array.h"
