@@ -1,5 +1,6 @@
 #include "model/detector/gemm_epilogue.h"
 
+#include "model/detector/cpu_pool.h"
 #include "model/detector/epilogue_simd.h"
 
 #include <algorithm>
@@ -13,7 +14,7 @@ namespace {
 using namespace simd;
 constexpr int kRows = 6;                           // rows of Y per register block
 constexpr int kPanel = 2 * L;                      // columns of Y per register block
-constexpr size_t kRowsPerTask = 96;                // rows of Y per OpenMP chunk (16 blocks)
+constexpr size_t kRowsPerTask = 96;                // rows of Y per pool task (16 blocks)
 
 // R rows (R ≤ kRows) × one panel: sums over K in registers, then the epilogue and the store.
 template <int R>
@@ -77,24 +78,21 @@ void run_tasks(size_t M, const PackedWeights& W, float* Y, const Epilogue& e, si
   const float* Wp = W.data.data();
   const long tasks = long((M + kRowsPerTask - 1) / kRowsPerTask);
   const bool threads = double(M) * O * K > 2e5;
-#pragma omp parallel if (threads)
-  {
-    std::vector<float> local(local_floats);
-#pragma omp for schedule(static)
-    for (long t = 0; t < tasks; ++t) {
-      const size_t r0 = size_t(t) * kRowsPerTask, r1 = std::min(M, r0 + kRowsPerTask);
-      size_t ldx = 0;
-      const float* X = rows(r0, r1, local.data(), &ldx);
-      for (int pn = 0; pn < panels; ++pn) {
-        const int c0 = pn * kPanel, width = std::min(kPanel, O - c0);
-        const float* wp = Wp + size_t(pn) * K * kPanel;
-        for (size_t r = r0; r < r1; r += kRows) {
-          const int R = int(std::min<size_t>(kRows, r1 - r));
-          kBlocks[R](X + (r - r0) * ldx, ldx, K, wp, Y + r * size_t(O), size_t(O), c0, width, e, r);
-        }
+  parallel_for(tasks, [&](long t) {
+    thread_local std::vector<float> local;  // this thread's gathered rows
+    if (local.size() < local_floats) local.resize(local_floats);
+    const size_t r0 = size_t(t) * kRowsPerTask, r1 = std::min(M, r0 + kRowsPerTask);
+    size_t ldx = 0;
+    const float* X = rows(r0, r1, local.data(), &ldx);
+    for (int pn = 0; pn < panels; ++pn) {
+      const int c0 = pn * kPanel, width = std::min(kPanel, O - c0);
+      const float* wp = Wp + size_t(pn) * K * kPanel;
+      for (size_t r = r0; r < r1; r += kRows) {
+        const int R = int(std::min<size_t>(kRows, r1 - r));
+        kBlocks[R](X + (r - r0) * ldx, ldx, K, wp, Y + r * size_t(O), size_t(O), c0, width, e, r);
       }
     }
-  }
+  }, threads);
 }
 
 }  // namespace
@@ -120,8 +118,16 @@ void conv_epilogue(const float* x, ref::Nhwc xs, ref::Nhwc ys, const ref::Window
     for (size_t r = r0; r < r1; ++r) {
       const int ox = int(r % ys.w), oy = int(r / ys.w % ys.h), n = int(r / (size_t(ys.w) * ys.h));
       float* dst = col + (r - r0) * K;
+      const int ix0 = ox * win.stride_w - ax.before;
+      const bool inside_x = ix0 >= 0 && ix0 + win.kw <= xs.w;
       for (int ky = 0; ky < win.kh; ++ky) {
         const int iy = oy * win.stride_h - ay.before + ky;
+        if (inside_x && iy >= 0 && iy < xs.h) {  // the patch row is contiguous in x
+          const float* src = x + ((size_t(n) * xs.h + iy) * xs.w + ix0) * xs.c;
+          std::copy(src, src + size_t(win.kw) * xs.c, dst);
+          dst += size_t(win.kw) * xs.c;
+          continue;
+        }
         for (int kx = 0; kx < win.kw; ++kx, dst += xs.c) {
           const int ix = ox * win.stride_w - ax.before + kx;
           if (iy < 0 || iy >= xs.h || ix < 0 || ix >= xs.w) {

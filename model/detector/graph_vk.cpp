@@ -107,7 +107,11 @@ void GraphVk::record_step(const Step& s, const Consts& c) {
   ops::Gpu& g = dev_.gpu();
   auto in = [&](size_t i) { return tensor_slice(s.inputs.at(i)); };
   const hvk::Slice y = tensor_slice(s.output);
-  const char* name = tflite::op_name(s.type);
+  // The recorder's label (copied when profiling): the op, and the window of a convolution.
+  std::string label = tflite::op_name(s.type);
+  if (s.type == OpType::Conv2D || s.type == OpType::DepthwiseConv2D)
+    label += " " + std::to_string(s.win.kh) + "x" + std::to_string(s.win.kw);
+  const char* name = label.c_str();
   switch (s.type) {
     case OpType::Conv2D:
     case OpType::DepthwiseConv2D: {
