@@ -1,4 +1,4 @@
-// detector_graph_run MODEL.tflite IN.npy OUT.npz [--backend cpu|cpu-plain] [--repeat R]
+// detector_graph_run MODEL.tflite IN.npy OUT.npz [--backend cpu|cpu-plain|vulkan] [--repeat R]
 // Runs one detector graph on a batch of images, for the tests that compare it with the
 // independent TFLite runner (tests/py/test_detector_models.py). IN.npy is float32
 // (N, H, W, C) NHWC as the model's input expects, for any N; OUT.npz holds each graph output
@@ -6,8 +6,12 @@
 // it times R runs after one warm-up and prints {"ms": [...], "median_ms": m, "cpu_ms": [...],
 // "median_cpu_ms": c} on stdout (cpu: the process's CPU time, all threads, which on a shared
 // machine leaves out the time other processes held the cores); with
-// --profile (cpu backends) it prints each operator type's best time over those runs too.
+// --profile it prints each operator type's best time over those runs too (vulkan: the device's
+// timestamps per dispatch).
+// --backend vulkan runs on the Vulkan device HAPTIC_VK_DEVICE picks (else the first by type);
+// a run is the whole batch in one command buffer, host transfers of input and outputs included.
 #include "model/detector/graph_cpu.h"
+#include "model/detector/graph_vk.h"
 #include "model/io/npz.h"
 #include "model/io/tflite.h"
 
@@ -60,13 +64,34 @@ struct CpuBackend : Backend {
   }
 };
 
-const std::vector<std::string> kBackends = {"cpu", "cpu-plain"};
+struct VulkanBackend : Backend {
+  ops::Device dev;
+  detector::GraphVk g;
+  VulkanBackend(const tflite::Model& m, int batch) : g(m, dev, batch) {}
+  void run(const float* input) override { g.run(input); }
+  int output_count() const override { return g.output_count(); }
+  std::vector<int> output_dims(int k) const override { return g.output_dims(k); }
+  std::span<const float> output(int k) override { return g.output(k); }
+  bool profile(const float* input, std::vector<double>* ms, std::vector<std::string>* labels) override {
+    if (!dev.ctx().info().timestamps) return false;
+    dev.rec().set_profiling(true);
+    g.run(input);
+    dev.rec().set_profiling(false);
+    ms->clear();
+    labels->clear();
+    for (const auto& t : dev.rec().timings()) ms->push_back(t.us / 1000), labels->push_back(t.label);
+    return true;
+  }
+};
+
+const std::vector<std::string> kBackends = {"cpu", "cpu-plain", "vulkan"};
 
 // The one place a backend is chosen by name.
 std::unique_ptr<Backend> make_backend(const std::string& name, const tflite::Model& m, int batch) {
   if (name == "cpu") return std::make_unique<CpuBackend>(m, batch, detector::CpuPath::Fast);
   if (name == "cpu-plain") return std::make_unique<CpuBackend>(m, batch, detector::CpuPath::Plain);
-  throw InputError("--backend " + name + ": expected one of cpu, cpu-plain");
+  if (name == "vulkan") return std::make_unique<VulkanBackend>(m, batch);
+  throw InputError("--backend " + name + ": expected one of cpu, cpu-plain, vulkan");
 }
 
 double cpu_ms() {
@@ -92,7 +117,7 @@ int main(int argc, char** argv) {
   app.add_option("model", model_path, "the .tflite file")->required();
   app.add_option("input", in_path, "float32 (N,H,W,C) .npy")->required();
   app.add_option("output", out_path, "the .npz to write")->required();
-  app.add_option("--backend", backend, "cpu (fast path) or cpu-plain (the reference loops)")
+  app.add_option("--backend", backend, "cpu (fast path), cpu-plain (the reference loops) or vulkan")
       ->check(CLI::IsMember(kBackends));
   app.add_option("--repeat", repeat, "time this many runs after a warm-up")->check(CLI::NonNegativeNumber);
   app.add_flag("--profile", profile, "with --repeat: the best time of each operator type");
@@ -146,6 +171,12 @@ int main(int argc, char** argv) {
           Array::f32(std::vector<int64_t>(d.begin(), d.end()), std::vector<float>(v.begin(), v.end()));
     }
     write_npz(out_path, out, false);
+    // With the validation layer on (HAPTIC_VK_VALIDATE=1, as the tests run it) any message fails.
+    if (backend == "vulkan" && hvk::validation_message_count() != 0) {
+      std::fprintf(stderr, "detector_graph_run: %llu Vulkan validation message(s)\n",
+                   static_cast<unsigned long long>(hvk::validation_message_count()));
+      return 1;
+    }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "detector_graph_run: %s\n", e.what());
     return 1;
