@@ -38,8 +38,9 @@ list(REMOVE_ITEM HAPTIC_MODEL_SRC "${CMAKE_CURRENT_SOURCE_DIR}/config.cpp"
      "${CMAKE_CURRENT_SOURCE_DIR}/network_io.cpp")
 add_library(haptic_model STATIC ${HAPTIC_MODEL_SRC})
 target_link_libraries(haptic_model PUBLIC haptic_ref haptic_detector haptic_engine haptic_kernels)
-# The detector graphs on Vulkan (on the plan of haptic_detector and the ops of haptic_model).
-target_sources(haptic_model PRIVATE detector/graph_vk.cpp)
+# The detector graphs on Vulkan (on the plan of haptic_detector and the ops of haptic_model),
+# and the hand models on either backend.
+target_sources(haptic_model PRIVATE detector/graph_vk.cpp detector/hand_models_graph.cpp)
 
 # SHA-256 (model/io/sha256.cpp) from OpenSSL's libcrypto, which libzip already brings in.
 find_package(OpenSSL REQUIRED COMPONENTS Crypto)

@@ -113,7 +113,7 @@ class GraphHandModels : public HandModels {
   std::vector<PalmRaw> palm(std::span<const float> images, int n) override {
     check_size(images, n, kPalmIn, "palm");
     palm_->run(images.data(), kPalmIn, n, out_);
-    std::vector<PalmRaw> r(size_t(n));
+    std::vector<PalmRaw> r(static_cast<size_t>(n));
     for (int i = 0; i < n; ++i) {
       const float* b = out_[palm_boxes_].data() + size_t(i) * kAnchors * kCoords;
       const float* s = out_[palm_scores_].data() + size_t(i) * kAnchors;
@@ -126,7 +126,7 @@ class GraphHandModels : public HandModels {
   std::vector<LandmarkRaw> landmarks(std::span<const float> crops, int n) override {
     check_size(crops, n, kLandmarkIn, "landmark");
     lm_->run(crops.data(), kLandmarkIn, n, out_);
-    std::vector<LandmarkRaw> r(size_t(n));
+    std::vector<LandmarkRaw> r(static_cast<size_t>(n));
     for (int i = 0; i < n; ++i) {
       std::copy_n(out_[lm_xyz_].data() + size_t(i) * 63, 63, r[i].xyz.begin());
       std::copy_n(out_[lm_world_].data() + size_t(i) * 63, 63, r[i].world.begin());
