@@ -165,6 +165,12 @@ TEST(GraphCpu, PoolRunsEveryIndexOnce) {
   EXPECT_TRUE(ok1);
   EXPECT_TRUE(ok2);
   EXPECT_GE(detector::pool_threads(), 1);
+  // Nested: the inner loops run serially inside each outer index, every pair exactly once.
+  std::vector<std::atomic<int>> pairs(static_cast<size_t>(13 * 17));
+  detector::parallel_for(13, [&](long i) {
+    detector::parallel_for(17, [&](long j) { pairs[size_t(i * 17 + j)].fetch_add(1); });
+  });
+  for (auto& h : pairs) EXPECT_EQ(h.load(), 1);
 }
 
 TEST(GraphCpu, MaxPoolFastMatchesPlain) {
@@ -234,6 +240,15 @@ TEST(GraphCpu, BatchIsPerImage) {
   const std::vector<float> vc(three.output(0).begin(), three.output(0).begin() + a.size());
   EXPECT_LE(test::max_abs_diff(va, vc), 1e-5 * test::max_abs(va));
   EXPECT_THROW(three.run(x.data(), 4), std::invalid_argument);
+  // With ≥ as many images as threads each thread runs whole images (no split rows): the same
+  // sums in the same order as one image alone, so bit for bit equal.
+  three.run(x.data());
+  for (int i = 0; i < 3; ++i) {
+    one.run(x.data() + size_t(i) * one.input_size());
+    const auto o = one.output(0), t = three.output(0);
+    if (detector::pool_threads() > 1 && detector::pool_threads() <= 3)
+      for (size_t k = 0; k < o.size(); ++k) ASSERT_EQ(o[k], t[size_t(i) * o.size() + k]) << i << " " << k;
+  }
 }
 
 // The MediaPipe models where they are installed (tools/fetch_models.sh): HAPTIC_MODELS, the
@@ -266,6 +281,19 @@ TEST_P(RealModels, PlanShapesAndFastMatchesPlain) {
   // Whole graph, batch 2: the fast path within 1e-5 of the range of each output of the plain
   // one (measured ≲ 1e-6; per-op rounding compounds over ~60–140 ops).
   expect_graphs_agree(m, 2, 1e-5, 1234);
+  // A batch of 6 (whole images per thread when the pool has 2..6 threads) gives each image
+  // exactly what it gives alone: every sum is the same, in the same order.
+  GraphCpu six(m, 6), one(m, 1);
+  const auto x = test::random_floats(six.input_size(), 99, 0.f, 1.f);
+  six.run(x.data());
+  for (int i = 0; i < 6; ++i) {
+    one.run(x.data() + size_t(i) * one.input_size());
+    for (int k = 0; k < one.output_count(); ++k) {
+      const auto o = one.output(k), b = six.output(k);
+      for (size_t j = 0; j < o.size(); ++j)
+        ASSERT_EQ(o[j], b[size_t(i) * o.size() + j]) << rm.name << " image " << i << " output " << k;
+    }
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(Detector, RealModels,

@@ -20,6 +20,10 @@ namespace {
 // operators of a graph (a few µs), short enough to give the core back when it is shared.
 constexpr auto kSpin = std::chrono::microseconds(50);
 
+// Set while a thread runs a job's index: a parallel_for from inside one runs serially (the
+// pool is busy with the outer job; never try to lock the pool's mutex a second time).
+thread_local bool t_in_job = false;
+
 // One job at a time: `next_` holds the job's generation (high 32 bits) and its next index
 // (low 32 bits; n < 2^32 − 1), so a worker claims an index of the current job only (a
 // compare-and-swap, with f_ and n_ read between its load of next_ and the swap),
@@ -79,7 +83,9 @@ class Pool {
       const long i = long(v & 0xffffffffu);
       if (i >= n) return;
       if (!next_.compare_exchange_weak(v, v + 1)) continue;
+      t_in_job = true;
       (*f)(i);
+      t_in_job = false;
       if (completed_.fetch_add(1) + 1 == n) {
         std::lock_guard<std::mutex> l(m_);
         done_.notify_all();
@@ -124,7 +130,7 @@ int pool_threads() { return pool().workers() + 1; }
 
 void parallel_for(long n, const std::function<void(long)>& f, bool parallel) {
   Pool& p = pool();
-  if (!parallel || n < 2 || n >= long(0xffffffffu) || p.workers() == 0) {
+  if (!parallel || n < 2 || n >= long(0xffffffffu) || p.workers() == 0 || t_in_job) {
     for (long i = 0; i < n; ++i) f(i);
     return;
   }

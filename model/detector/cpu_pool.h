@@ -12,7 +12,8 @@ namespace haptic::detector {
 
 // Runs f(i) for every i in [0, n) (n < 2^32 − 1), the caller and the workers claiming indices one at a time,
 // and returns when all have run. Serial when `parallel` is false, n < 2 (or ≥ 2^32 − 1), the
-// pool has no workers, or another thread is using the pool.
+// pool has no workers, another thread is using the pool, or it is called from inside a
+// parallel_for (nested: the outer one already spreads the work).
 void parallel_for(long n, const std::function<void(long)>& f, bool parallel = true);
 
 int pool_threads();  // the caller included

@@ -69,6 +69,11 @@ GraphCpu::GraphCpu(const tflite::Model& m, int batch, CpuPath path)
       c.packed = pack_weights(c.w.data(), s.fc_out, s.fc_in);
   }
   arena_.assign(plan_.arena_floats, 0.f);
+  if (path_ == CpuPath::Fast && batch > 1) {
+    plan1_ = plan_graph(m, 1, {.fuse = true});
+    if (plan1_.steps.size() != plan_.steps.size())
+      throw std::logic_error(m.where + ": the one-image plan has other steps than the batch plan");
+  }
 }
 
 size_t GraphCpu::input_size() const { return plan_.tensor(plan_.input).count; }
@@ -84,10 +89,10 @@ std::vector<int> GraphCpu::output_dims(int k) const {
   return d;
 }
 
-Step GraphCpu::for_images(const Step& s) const {
-  if (images_ == plan_.batch) return s;
+Step GraphCpu::for_images(const Step& s, int count) const {
+  if (count == plan_.batch) return s;
   // Every batch extent of a step is (per image) · batch.
-  auto scale = [&](auto v) { return v / decltype(v)(plan_.batch) * decltype(v)(images_); };
+  auto scale = [&](auto v) { return v / decltype(v)(plan_.batch) * decltype(v)(count); };
   Step t = s;
   t.in.n = scale(s.in.n);
   t.out.n = scale(s.out.n);
@@ -96,33 +101,61 @@ Step GraphCpu::for_images(const Step& s) const {
   return t;
 }
 
+void GraphCpu::run_per_image(const float* input, int images) {
+  if (arenas1_.size() < size_t(images)) arenas1_.resize(size_t(images));
+  for (int i = 0; i < images; ++i)
+    if (arenas1_[size_t(i)].size() < plan1_.arena_floats) arenas1_[size_t(i)].assign(plan1_.arena_floats, 0.f);
+  parallel_for(images, [&](long i) {
+    const Place own{&plan1_, arenas1_[size_t(i)].data()};
+    const size_t in = plan1_.tensor(plan1_.input).count;
+    // From the caller's images: the batch arena's input buffer may be reused by the outputs
+    // other images are writing.
+    std::memcpy(own.at(plan1_.input), input + size_t(i) * in, in * sizeof(float));
+    for (size_t k = 0; k < plan1_.steps.size(); ++k) run_fast(plan1_.steps[k], consts_[k], own);
+    for (int o : plan_.outputs) {
+      const size_t n = plan1_.tensor(o).count;
+      std::memcpy(buf(o) + size_t(i) * n, own.at(o), n * sizeof(float));
+    }
+  });
+}
+
 void GraphCpu::run(const float* input, int images, std::vector<double>* step_ms) {
   if (images < 0) images = plan_.batch;
   if (images < 1 || images > plan_.batch)
     throw std::invalid_argument("GraphCpu::run: " + std::to_string(images) + " images, planned for 1.." +
                                 std::to_string(plan_.batch));
   images_ = images;
-  std::memcpy(buf(plan_.input), input, input_size() / size_t(plan_.batch) * images * sizeof(float));
   if (step_ms) step_ms->assign(plan_.steps.size(), 0.0);
+  // With at least as many images as threads (a frame's hands), each thread runs whole images:
+  // no synchronisation inside the graph at all. Otherwise (one palm image) the operators
+  // split their rows.
+  const bool per_image = path_ == CpuPath::Fast && !step_ms && pool_threads() > 1 &&
+                         images >= pool_threads();
+  if (per_image) {
+    run_per_image(input, images);
+    return;
+  }
+  std::memcpy(buf(plan_.input), input, input_size() / size_t(plan_.batch) * images * sizeof(float));
+  const Place whole{&plan_, arena_.data()};
   for (size_t k = 0; k < plan_.steps.size(); ++k) {
     const auto t0 = std::chrono::steady_clock::now();
-    const Step s = for_images(plan_.steps[k]);
-    if (path_ == CpuPath::Plain) run_plain(s, consts_[k]);
-    else run_fast(s, consts_[k]);
+    const Step s = for_images(plan_.steps[k], images);
+    if (path_ == CpuPath::Plain) run_plain(s, consts_[k], whole);
+    else run_fast(s, consts_[k], whole);
     if (step_ms)
       (*step_ms)[k] = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   }
 }
 
-void GraphCpu::run_plain(const Step& s, const Consts& c) {
-  const float* x = s.inputs.empty() ? nullptr : buf(s.inputs[0]);
-  float* y = buf(s.output);
+void GraphCpu::run_plain(const Step& s, const Consts& c, const Place& p) {
+  const float* x = s.inputs.empty() ? nullptr : p.at(s.inputs[0]);
+  float* y = p.at(s.output);
   const float* b = c.b.empty() ? nullptr : c.b.data();
   switch (s.type) {
     case OpType::Conv2D: ref::conv2d(x, s.in, c.w.data(), b, y, s.out, s.win); break;
     case OpType::DepthwiseConv2D: ref::depthwise_conv2d(x, s.in, c.w.data(), b, y, s.out, s.win); break;
     case OpType::MaxPool2D: ref::max_pool2d(x, s.in, y, s.out, s.win); break;
-    case OpType::Add: ref::add(x, buf(s.inputs[1]), y, s.in.size(), s.act); break;
+    case OpType::Add: ref::add(x, p.at(s.inputs[1]), y, s.in.size(), s.act); break;
     case OpType::PRelu: ref::prelu(x, c.alpha.data(), y, size_t(s.in.n), s.in.c); break;
     case OpType::Logistic: ref::logistic(x, y, s.in.size()); break;
     case OpType::Pad: ref::pad(x, s.in, y, s.out, s.pads); break;
@@ -136,21 +169,21 @@ void GraphCpu::run_plain(const Step& s, const Consts& c) {
     case OpType::Reshape: break;  // a view: the output is the input's buffer
     case OpType::Concatenation: {
       std::vector<const float*> parts;
-      for (int i : s.inputs) parts.push_back(buf(i));
+      for (int i : s.inputs) parts.push_back(p.at(i));
       ref::concat(parts.data(), s.concat_inner.data(), int(parts.size()), s.concat_outer, y);
       break;
     }
   }
 }
 
-void GraphCpu::run_fast(const Step& s, const Consts& c) {
+void GraphCpu::run_fast(const Step& s, const Consts& c, const Place& p) {
   Epilogue e;
   e.bias = c.b.empty() ? nullptr : c.b.data();
-  e.residual = s.residual >= 0 ? buf(s.residual) : nullptr;
+  e.residual = s.residual >= 0 ? p.at(s.residual) : nullptr;
   e.post = s.post_act;
   e.alpha = s.prelu >= 0 ? c.alpha.data() : nullptr;
-  const float* x = s.inputs.empty() ? nullptr : buf(s.inputs[0]);
-  float* y = buf(s.output);
+  const float* x = s.inputs.empty() ? nullptr : p.at(s.inputs[0]);
+  float* y = p.at(s.output);
   switch (s.type) {
     case OpType::Conv2D: {
       e.act = s.win.act;
@@ -168,7 +201,7 @@ void GraphCpu::run_fast(const Step& s, const Consts& c) {
       gemm_epilogue(x, size_t(s.fc_in), size_t(s.fc_rows), c.packed, y, e);
       break;
     case OpType::MaxPool2D: max_pool_fast(x, s.in, y, s.out, s.win); break;
-    default: run_plain(s, c); break;  // the cheap ops (a few % of the time)
+    default: run_plain(s, c, p); break;  // the cheap ops (a few % of the time)
   }
 }
 

@@ -7,8 +7,9 @@
 //          epilogue (bias / activation / residual ADD / PReLU) on the registers
 //          (gemm_epilogue.h), other full convolutions as the same product on implicitly
 //          im2col'd patches, depthwise convolutions register-blocked along channels
-//          (depthwise_cpu.h); rows split over the detector's thread pool (cpu_pool.h,
-//          OMP_NUM_THREADS threads).
+//          (depthwise_cpu.h); on the detector's thread pool (cpu_pool.h, OMP_NUM_THREADS
+//          threads) whole images per thread when there are enough (a frame's hands), else
+//          each operator's rows split.
 // Weights are widened from fp16 once, at construction; the model may be dropped afterwards.
 #include "model/detector/gemm_epilogue.h"
 #include "model/detector/graph_plan.h"
@@ -46,15 +47,26 @@ class GraphCpu {
     std::vector<float> w, b, alpha;  // widened weights, bias, PReLU alpha
     PackedWeights packed;            // the fast path's conv / FC weights
   };
-  void run_plain(const Step& s, const Consts& c);
-  void run_fast(const Step& s, const Consts& c);
-  Step for_images(const Step& s) const;  // s with its batch extents scaled to images_
+  // Where a step's tensors live: the batch plan's arena, or one image's own arena (plan1_).
+  struct Place {
+    const GraphPlan* plan;
+    float* arena;
+    float* at(int tensor) const { return arena + plan->tensor(tensor).offset; }
+  };
+  void run_plain(const Step& s, const Consts& c, const Place& p);
+  void run_fast(const Step& s, const Consts& c, const Place& p);
+  Step for_images(const Step& s, int count) const;  // s with its batch extents for `count`
   float* buf(int tensor) { return arena_.data() + plan_.tensor(tensor).offset; }
+  void run_per_image(const float* input, int images);
 
   CpuPath path_;
   GraphPlan plan_;
   std::vector<Consts> consts_;  // per step
   std::vector<float> arena_;
+  // Whole images per thread need arenas of their own: the batch arena reuses a buffer once
+  // its last step has run for all images, which images running side by side would break.
+  GraphPlan plan1_;                        // the same steps for one image (Fast, batch > 1)
+  std::vector<std::vector<float>> arenas1_;  // one per image, made on first use
   int images_ = 0;  // of the last run
 };
 
