@@ -31,9 +31,12 @@ find_package(CLI11 REQUIRED)
 find_program(GLSLANG_VALIDATOR glslangValidator REQUIRED)
 find_package(Python3 COMPONENTS Interpreter)
 
-# Shared test data from the official implementation lives beside the checkout; tests skip
-# with a message where it is absent.
-set(HAPTIC_FIXTURES_DIR "${CMAKE_SOURCE_DIR}/../shared/fixtures" CACHE PATH "fixtures folder")
+# Test data from the official implementation is kept in tests/fixtures (the two files over
+# 2 MB in parts) and assembled into the build folder; HAPTIC_FIXTURES_DIR may point elsewhere
+# (e.g. a shared copy). A test whose fixture is missing fails.
+set(HAPTIC_FIXTURES_BUILD_DIR "${CMAKE_BINARY_DIR}/fixtures")
+include(tests/fixtures/assemble.cmake)
+set(HAPTIC_FIXTURES_DIR "${HAPTIC_FIXTURES_BUILD_DIR}" CACHE PATH "fixtures folder (default: tests/fixtures assembled)")
 
 add_subdirectory(kernels)
 add_subdirectory(engine)

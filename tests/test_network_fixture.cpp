@@ -43,10 +43,9 @@ Shared& shared() {
   static Shared s = [] {
     Shared r;
     const std::string ckpt = test::fixture("tiny.ckpt"), io = test::fixture("tiny_io.npz");
-    if (ckpt.empty() || io.empty()) {
-      r.skip = "fixtures folder absent (../shared/fixtures): tiny.ckpt, tiny_io.npz";
-      return r;
-    }
+    if (ckpt.empty() || io.empty())  // part of the repository: missing is a failure
+      throw std::runtime_error("fixtures tiny.ckpt / tiny_io.npz missing from HAPTIC_FIXTURES "
+                               "(tests/fixtures is assembled by CMake's configure step)");
     const char* src = std::getenv("HAPTIC_SOURCE");
     const fs::path root = src && *src ? fs::path(src) : fs::path(__FILE__).parent_path().parent_path();
     const std::string tool = (root / "tests/py/ckpt_to_safetensors.py").string();

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdint>
+#include <cstdlib>
 #include <filesystem>
 #include <functional>
 #include <random>
@@ -18,12 +19,17 @@ namespace haptic::test {
 // The process-wide context (validation on when HAPTIC_VK_VALIDATE=1, as ctest sets it).
 hvk::Context& vk();
 
-// Path of a file in ../shared/fixtures, or "" when the folder is absent.
+// Path of a file in the fixtures folder (HAPTIC_FIXTURES: tests/fixtures assembled by CMake),
+// or "" when it is missing.
 std::string fixture(const std::string& name);
 
-#define HAPTIC_REQUIRE_FIXTURE(var, name)                                                  \
-  std::string var = ::haptic::test::fixture(name);                                         \
-  if (var.empty()) GTEST_SKIP() << "fixtures folder absent (../shared/fixtures): " << name
+// The fixtures are part of the repository, so a missing one is a failure, not a skip: a
+// suite that skips them would pass without testing the network against the official code.
+#define HAPTIC_REQUIRE_FIXTURE(var, name)                                                     \
+  std::string var = ::haptic::test::fixture(name);                                            \
+  if (var.empty()) GTEST_FAIL() << "fixture " << name << " missing from HAPTIC_FIXTURES ('"     \
+                                << (std::getenv("HAPTIC_FIXTURES") ? std::getenv("HAPTIC_FIXTURES") : "") \
+                                << "'; tests/fixtures is assembled by CMake's configure step)"
 
 // Deterministic data; tests print the seed with SCOPED_TRACE so a failure can be rerun.
 std::vector<float> random_floats(size_t n, uint64_t seed, float lo = -1.f, float hi = 1.f);

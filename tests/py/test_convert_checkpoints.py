@@ -255,6 +255,7 @@ tmp = tempfile.mkdtemp(prefix="haptic_convert_")
 
 # ---------------------------------------------------------------- the fixture
 tiny = os.path.join(FIX, "tiny.ckpt")
+check(os.path.exists(tiny), f"fixture tiny.ckpt present in HAPTIC_FIXTURES ({FIX!r}; tests/fixtures, assembled by CMake)")
 if os.path.exists(tiny):
     sd = torch.load(tiny, map_location="cpu")["state_dict"]
     out = os.path.join(tmp, "tiny.safetensors")
@@ -278,8 +279,6 @@ if os.path.exists(tiny):
         compare_f16(out16, sd, "tiny f16")
     rc, log = convert("--checkpoint", tiny, "--out", out, "--vit-heads", "5")
     check(rc != 0 and "do not divide" in log, "5 ViT heads for width 64 is refused: " + log.strip()[-200:])
-else:
-    print("note: fixtures absent; tiny.ckpt part skipped")
 
 # ---------------------------------------------------------------- crafted, Lightning-style
 C, VD, MLP, D, DD, INNER, DMLP = 48, 2, 80, 40, 2, 24, 56   # ViT 3 heads x 16; decoder 2 x 12
