@@ -1,6 +1,7 @@
 #include "host/boxes_file.h"
 
 #include "host/json_text.h"
+#include "host/nearest_name.h"
 #include "model/io/array.h"
 
 #include <nlohmann/json.hpp>
@@ -79,8 +80,18 @@ float json_number(const nlohmann::json& j, const std::string& path, const std::s
   return static_cast<float>(v);
 }
 
+// A misspelt key would otherwise be ignored and its value silently replaced by the default
+// ("intrinsic" for "intrinsics" ran with the default focal length, issue 15).
+void refuse_unknown_keys(const nlohmann::json& j, const std::vector<std::string>& known,
+                         const std::string& path, const std::string& where) {
+  for (const auto& [key, v] : j.items())
+    if (std::find(known.begin(), known.end(), key) == known.end())
+      fail(path, (where.empty() ? "" : where + ": ") + unknown_name_message("key", key, known));
+}
+
 Intrinsics json_intrinsics(const nlohmann::json& j, const std::string& path) {
   if (!j.is_object()) fail(path, "intrinsics: expected an object {\"fx\", \"fy\", \"cx\", \"cy\"}");
+  refuse_unknown_keys(j, {"fx", "fy", "cx", "cy"}, path, "intrinsics");
   auto get = [&](const char* key, bool required, float fallback) {
     if (!j.contains(key)) {
       if (required) fail(path, std::string("intrinsics.") + key + ": missing");
@@ -94,6 +105,7 @@ Intrinsics json_intrinsics(const nlohmann::json& j, const std::string& path) {
   k.cx = get("cx", true, 0);
   k.cy = get("cy", true, 0);
   if (!(k.fx > 0)) fail(path, "intrinsics.fx: expected a positive focal length in pixels");
+  if (!(k.fy > 0)) fail(path, "intrinsics.fy: expected a positive focal length in pixels");
   return k;
 }
 
@@ -102,6 +114,7 @@ Intrinsics json_intrinsics(const nlohmann::json& j, const std::string& path) {
 BoxesFile parse_boxes_json(const std::string& text, const std::string& path) {
   const nlohmann::json doc = parse_json_text(text, path);
   if (!doc.is_object()) fail(path, "expected a JSON object with a \"tracks\" array");
+  refuse_unknown_keys(doc, {"tracks", "intrinsics"}, path, "");
   if (!doc.contains("tracks")) fail(path, "tracks: missing (expected an array of tracks)");
   const auto& tracks = doc["tracks"];
   if (!tracks.is_array()) fail(path, "tracks: expected an array");
@@ -112,6 +125,7 @@ BoxesFile parse_boxes_json(const std::string& text, const std::string& path) {
     const auto& t = tracks[i];
     std::string where = "tracks[" + std::to_string(i) + "]";
     if (!t.is_object()) fail(path, where + ": expected an object {\"id\", \"side\", \"boxes\"}");
+    refuse_unknown_keys(t, {"id", "side", "boxes"}, path, where);
     Track track;
     if (!t.contains("id")) fail(path, where + ".id: missing");
     if (t["id"].is_string()) track.id = t["id"].get<std::string>();

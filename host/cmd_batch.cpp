@@ -7,6 +7,7 @@
 #include "host/batch/report.h"
 #include "host/batch/shard.h"
 #include "host/command.h"
+#include "host/run_folder.h"
 #include "host/run_options.h"
 #include "model/io/array.h"
 
@@ -62,7 +63,7 @@ const Command kBatch("batch", [](CLI::App& app) {
   add_run_options(*c, o->run, false);
   c->callback([o] {
     namespace fs = std::filesystem;
-    const RunCli& r = o->run;
+    RunCli& r = o->run;
     if (o->merge) {
       std::vector<ManifestEntry> entries;
       if (!o->manifest.empty()) entries = read_manifest(o->manifest);
@@ -78,10 +79,19 @@ const Command kBatch("batch", [](CLI::App& app) {
     const Shard shard = o->shard.empty() ? Shard{} : parse_shard(o->shard);
     const std::vector<ManifestEntry> all = read_manifest(o->manifest);
     const std::vector<ManifestEntry> mine = select_shard(all, shard);
+    const RunOptions checked = to_run_options(r);  // the options' values, before any work
+    (void)checked;
     std::error_code ec;
+    if (r.out.empty()) throw InputError("--out: empty path (expected an output folder)");
+    if (fs::exists(r.out, ec) && !fs::is_directory(r.out, ec))
+      throw InputError("--out " + r.out + ": exists and is not a folder");
     fs::create_directories(r.out, ec);
-    if (!fs::is_directory(r.out)) throw InputError("--out " + r.out + ": cannot create the output folder");
+    if (!fs::is_directory(r.out))
+      throw InputError("--out " + r.out + ": cannot create the output folder (" +
+                       (ec ? ec.message() : std::string("not a folder")) + ")");
+    probe_writable_folder(r.out, "--out " + r.out);
 
+    resolve_run_backend(r);
     const DeviceFit limits = r.backend == "vulkan" ? probe_vulkan_device(r.device) : DeviceFit{};
     LoadedModel m = load_model(r);
     BatchOptions bo;
@@ -89,7 +99,7 @@ const Command kBatch("batch", [](CLI::App& app) {
     bo.out = r.out;
     const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
     bo.jobs = o->jobs ? o->jobs : int(std::max(1u, cores / 2));
-    const int T = r.window ? r.window : m.net->config().dec.num_frames;
+    const int T = r.window ? *r.window : m.net->config().dec.num_frames;
     const DeviceFit fit = fit_clips(limits, m.net->config(), T);
     bo.max_clips = choose_batch_clips(*o, fit);
     bo.device_clip_limit = fit.fits;
@@ -101,6 +111,7 @@ const Command kBatch("batch", [](CLI::App& app) {
     bo.run.summary_extra["weights"] = {{"path", r.weights}, {"fnv1a64", weights_hash}};
     bo.run.summary_extra["hand_model"] = m.mano.source;
     bo.run.summary_extra["backend"] = r.backend;
+    bo.run.summary_extra["backend_choice"] = r.backend_why;
     bo.model_fingerprint = {{"weights_fnv1a64", weights_hash}, {"hand_model", m.mano.source}, {"f16", r.f16}};
 
     BatchResult res = run_batch(mine, bo, *m.net, m.mano);

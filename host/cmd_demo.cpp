@@ -3,6 +3,7 @@
 // scores the result against the known trajectories. Its numbers are not real estimates.
 #include "host/command.h"
 #include "host/demo_scene.h"
+#include "host/run_folder.h"
 #include "host/run_options.h"
 #include "host/run_pipeline.h"
 
@@ -33,33 +34,41 @@ const Command kDemo("demo", [](CLI::App& app) {
   c->add_option("--frames", o->frames, "length of the synthetic video")->check(CLI::Range(2, 2000));
   c->add_option("--seed", o->seed, "seed of the scene, the hand model and the weights");
   add_run_options(*c, o->run, false);
+  c->add_flag("--force", o->run.force, "replace a non-empty --out that holds no earlier run's outputs (default: refuse)");
   c->callback([o] {
     std::fputs(kBanner, stderr);
     namespace fs = std::filesystem;
-    const std::string inputs = (fs::path(o->run.out) / "inputs").string();
-    DemoScene scene = make_demo_scene(inputs, o->seed, o->frames);
     RunCli cli = o->run;
+    RunOptions opts = to_run_options(cli);
+    // The scene's inputs are made inside the staging folder, so they arrive with the outputs.
+    RunOutputFolder folder(cli.out, cli.force);
+    const std::string inputs = (fs::path(folder.staging()) / "inputs").string();
+    resolve_run_backend(cli);
+    DemoScene scene = make_demo_scene(inputs, o->seed, o->frames);
     cli.video = scene.video;
     cli.boxes = scene.boxes;
     cli.weights = scene.weights;
     LoadedModel m = load_model(cli);
-    RunOptions opts = to_run_options(cli);
+    opts.video = cli.video;
+    opts.boxes = cli.boxes;
     opts.summary_extra["weights"] = {{"path", scene.weights}, {"fnv1a64", m.weights_hash},
                                      {"note", "random weights: not real estimates"}};
     opts.summary_extra["hand_model"] = m.mano.source;
     opts.summary_extra["backend"] = cli.backend;
+    opts.summary_extra["backend_choice"] = cli.backend_why;
     opts.summary_extra["demo"] = true;
-    RunResult r = run_video(opts, *m.net, m.mano);
-    std::printf("demo: %lld frames, %zu tracks on %s (%s); network %.2f frames/s\n",
+    RunResult r = run_video(opts, *m.net, m.mano, &folder);
+    std::printf("demo: %lld frames, %zu tracks on %s (%s); %.2f frames/s end to end, network %.2f frames/s\n",
                 (long long)r.frames, r.tracks.size(), m.net->device_name().c_str(), cli.backend.c_str(),
+                r.times.wall > 0 ? r.frames / r.times.wall : 0.0,
                 r.times.network > 0 ? r.frames / r.times.network : 0.0);
     std::printf("outputs in %s:", o->run.out.c_str());
     for (const auto& t : r.tracks)
       std::printf(" %s.npz %s.json %s.glb%s", t.id.c_str(), t.id.c_str(), t.id.c_str(),
                   cli.no_videos ? "" : (" " + t.id + "_side.mp4").c_str());
     std::printf("%s summary.json\n", cli.no_videos ? "" : " overlay.mp4");
-    std::printf("score against the true paths: haptic eval --pred %s --gt %s\n", o->run.out.c_str(),
-                scene.truth.c_str());
+    const std::string truth = (fs::path(folder.final_dir()) / fs::path(scene.truth).lexically_relative(folder.staging())).string();
+    std::printf("score against the true paths: haptic eval --pred %s --gt %s\n", o->run.out.c_str(), truth.c_str());
   });
 });
 

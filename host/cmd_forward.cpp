@@ -1,5 +1,6 @@
 // `haptic forward`: the bare network on preprocessed window tensors (SPEC §5), for checking a
 // weight file or a backend against a reference.
+#include "host/backend_choice.h"
 #include "host/command.h"
 #include "host/net_io.h"
 #include "model/io/npz.h"
@@ -18,7 +19,9 @@ namespace {
 void run_forward(const std::string& weights_path, const std::string& in_path,
                  const std::string& out_path, const std::string& backend) {
   NetworkOptions opt;
-  opt.backend = parse_backend(backend);
+  std::string chosen = backend;
+  resolve_backend(chosen, -1, false);
+  opt.backend = parse_backend(chosen);
   const Weights w = load_weights(weights_path);
   const WindowInput in = window_from_arrays(read_npz(in_path), w.config, in_path);
   // A weight file that carries its hand model (mano.*) also gives the MANO outputs.
@@ -31,12 +34,12 @@ void run_forward(const std::string& weights_path, const std::string& in_path,
   write_npz(out_path, outputs_to_arrays(o, w.config));
   using ms = std::chrono::duration<double, std::milli>;
   std::fprintf(stderr, "forward (%s on %s): B=%d T=%d, prepare %.1f ms, run %.1f ms\n",
-               backend.c_str(), net->device_name().c_str(), in.B, in.T, ms(t1 - t0).count(),
+               chosen.c_str(), net->device_name().c_str(), in.B, in.T, ms(t1 - t0).count(),
                ms(t2 - t1).count());
 }
 
 struct Opts {
-  std::string weights, in, out, backend = "vulkan";
+  std::string weights, in, out, backend = "auto";
 };
 
 const Command kForward("forward", [](CLI::App& app) {
@@ -49,7 +52,7 @@ const Command kForward("forward", [](CLI::App& app) {
                 "npz to write: feat_crop, feat_full, token_out, pred_hand_pose_6d, "
                 "global_orient, hand_pose, betas, pred_cam, pred_depth, pred_cam_t, full_cam_t")
       ->required();
-  c->add_option("--backend", o->backend, "vulkan or cpu")->check(CLI::IsMember({"vulkan", "cpu"}));
+  c->add_option("--backend", o->backend, kBackendHelp)->check(CLI::IsMember({"auto", "vulkan", "cpu"}));
   c->callback([o] { run_forward(o->weights, o->in, o->out, o->backend); });
 });
 

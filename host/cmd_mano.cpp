@@ -1,5 +1,6 @@
 // `haptic mano`: the MANO layer alone on given rotations and betas (SPEC §2, §5), for checking
 // a hand-model file or the LBS backends against a reference.
+#include "host/backend_choice.h"
 #include "host/command.h"
 #include "model/io/npz.h"
 #include "model/mano/mano_model.h"
@@ -46,7 +47,9 @@ void run_mano(const std::string& mano_path, const std::string& in_path, const st
     std::copy_n(&g[n * 9], 9, &R[size_t(n) * model.J * 9]);
     std::copy_n(&h[size_t(n) * (model.J - 1) * 9], size_t(model.J - 1) * 9, &R[size_t(n) * model.J * 9 + 9]);
   }
-  const ref::ManoOutput o = backend == "vulkan" ? run_vulkan(model, R, be.to_f32(), int(N))
+  std::string chosen = backend;
+  resolve_backend(chosen, -1, false);
+  const ref::ManoOutput o = chosen == "vulkan" ? run_vulkan(model, R, be.to_f32(), int(N))
                                                 : ref::ManoRef(model).forward(R.data(), be.to_f32().data(), int(N));
   ArrayMap out;
   out["vertices"] = Array::f32({N, model.V, 3}, o.vertices);
@@ -55,7 +58,7 @@ void run_mano(const std::string& mano_path, const std::string& in_path, const st
 }
 
 struct Opts {
-  std::string mano, in, out, backend = "cpu";
+  std::string mano, in, out, backend = "auto";
 };
 
 const Command kMano("mano", [](CLI::App& app) {
@@ -65,7 +68,7 @@ const Command kMano("mano", [](CLI::App& app) {
   c->add_option("--inputs", o->in, "npz with global_orient (N,1,3,3), hand_pose (N,15,3,3), betas (N,10)")
       ->required();
   c->add_option("--out", o->out, "npz to write: vertices (N,778,3), joints (N,21,3)")->required();
-  c->add_option("--backend", o->backend, "vulkan or cpu")->check(CLI::IsMember({"vulkan", "cpu"}));
+  c->add_option("--backend", o->backend, kBackendHelp)->check(CLI::IsMember({"auto", "vulkan", "cpu"}));
   c->callback([o] { run_mano(o->mano, o->in, o->out, o->backend); });
 });
 

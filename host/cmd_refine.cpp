@@ -7,6 +7,7 @@
 #include "host/refine/keypoints_file.h"
 #include "host/refine/run_tracks.h"
 #include "host/refine/solvers.h"
+#include "host/progress.h"
 #include "host/video_source.h"
 #include "model/io/array.h"
 #include "model/mano/mano_model.h"
@@ -155,10 +156,21 @@ void run_refine(const Opts& o) {
     so.iterations = o.iterations;
     so.threads = threads;
     so.verbose = o.verbose;
+    // A progress line per solve on stderr (--compare runs both solvers: ~80 s a track for AdamW
+    // at 1000 steps, issue 15); Ceres may stop before its most iterations, on convergence.
+    const auto solve_with_progress = [&](TrackObjective& ob, SolveOptions sopt) {
+      const char* name = sopt.solver == SolverKind::Ceres ? "ceres" : "adamw";
+      const int most = sopt.iterations > 0 ? sopt.iterations : default_iterations(sopt.solver);
+      Progress p("haptic refine: " + t.id + " (" + name + ")", most, o.quiet || o.verbose, "iterations");
+      sopt.on_iteration = [&p](int done, int) { p.update(done); };
+      SolveReport rep = solve(ob, sopt);
+      p.finish();
+      return rep;
+    };
     if (o.compare) {
       so.solver = kind == SolverKind::Ceres ? SolverKind::AdamW : SolverKind::Ceres;
       TrackObjective other(mano, in);
-      const SolveReport r = solve(other, so);
+      const SolveReport r = solve_with_progress(other, so);
       const TrackStats after = track_stats(refined_track(t, in, other, mano), tk, o.confidence);
       if (!o.quiet) print_row(t.id, r, before, after);
       tj["compare"] = report_json(r);
@@ -166,7 +178,7 @@ void run_refine(const Opts& o) {
     }
     so.solver = kind;
     TrackObjective obj(mano, in);
-    const SolveReport r = solve(obj, so);
+    const SolveReport r = solve_with_progress(obj, so);
     TrackResult refined = refined_track(t, in, obj, mano);
     const TrackStats after = track_stats(refined, tk, o.confidence);
     if (!o.quiet) print_row(t.id, r, before, after);

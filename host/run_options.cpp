@@ -1,38 +1,107 @@
 #include "host/run_options.h"
 
+#include "host/backend_choice.h"
 #include "host/file_hash.h"
 #include "model/mano/mano_model.h"
 
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
 #include <future>
 
 namespace haptic {
 
+const char* const kRunFooter =
+    "Boxes and gaps: a track needs its own box in at least half of the video's frames, else it is "
+    "skipped with a warning. Frames without a box get one filled in: linear interpolation of centre "
+    "and size between the nearest boxes before and after, the nearest box before the first or after "
+    "the last. Then (--box-smoothing official) centres and sizes are smoothed as the official demo "
+    "does. Filled-in frames are marked `interpolated` in <track>.npz/.json and drawn grey in "
+    "overlay.mp4. Boxes smaller than 32 px get a warning (the network's crops are 256 px).";
+
+namespace {
+
+// Number checks with plain messages: CLI11's own ranges print the float limits in full
+// ("0 out of range 2.2250738585072014e-308 to 1.7976931348623157e+308...", issue 15).
+CLI::Validator finite_number(bool positive, const std::string& what) {
+  return CLI::Validator(
+      [positive, what](std::string& v) -> std::string {
+        char* end = nullptr;
+        const double x = std::strtod(v.c_str(), &end);
+        if (v.empty() || *end != '\0') return "expected a number (" + what + "), got '" + v + "'";
+        if (!std::isfinite(x) || std::fabs(x) > 3.0e38) return "expected a finite number (" + what + "), got " + v;
+        if (positive && !(x > 0)) return "expected a number > 0 (" + what + "), got " + v;
+        return "";
+      },
+      positive ? "NUMBER > 0" : "NUMBER");
+}
+
+CLI::Validator int_range(int lo, int hi, const std::string& why) {
+  return CLI::Validator(
+      [lo, hi, why](std::string& v) -> std::string {
+        char* end = nullptr;
+        errno = 0;
+        const long x = std::strtol(v.c_str(), &end, 10);
+        if (v.empty() || *end != '\0' || errno) return "expected a whole number " + why + ", got '" + v + "'";
+        if (x < lo || x > hi) return "expected " + why + ", got " + v;
+        return "";
+      },
+      "FRAMES");
+}
+
+}  // namespace
+
 void add_run_options(CLI::App& c, RunCli& o, bool inputs) {
   if (inputs) {
-    c.add_option("--video", o.video, "video file (mp4, avi, mkv, ...) or folder of images")->required();
-    c.add_option("--boxes", o.boxes, "hand boxes: JSON {\"tracks\": [...]} or CSV frame,track,side,x1,y1,x2,y2")
+    c.add_option("--video", o.video, "video file (mp4, avi, mkv, ...) or folder of images (sorted by name)")->required();
+    c.add_option("--boxes", o.boxes, "hand boxes: JSON {\"tracks\": [{\"id\", \"side\", \"boxes\"}], \"intrinsics\"?} "
+                                     "or CSV frame,track,side,x1,y1,x2,y2")
         ->required();
     c.add_option("--weights", o.weights, "weights (.safetensors from `haptic convert`)")->required();
-    c.add_option("--out", o.out, "output folder")->required();
+    c.add_option("--out", o.out, "output folder; made whole at the end (a non-empty folder that holds no "
+                                 "earlier run is refused unless --force)")
+        ->required();
+    c.add_flag("--force", o.force, "replace a non-empty --out that holds no earlier run's outputs (default: refuse)");
   }
   c.add_option("--mano", o.mano, "hand model: MANO_RIGHT.pkl, or safetensors/npz with mano.* "
                                   "(default: the weights' own mano.* tensors)");
-  c.add_option("--backend", o.backend, "vulkan or cpu")->check(CLI::IsMember({"vulkan", "cpu"}));
-  c.add_option("--device", o.device, "Vulkan device index (see `haptic devices`)");
+  c.add_option("--backend", o.backend, kBackendHelp)->check(CLI::IsMember({"auto", "vulkan", "cpu"}));
+  c.add_option("--device", o.device, "Vulkan device index (default: the best by type; see `haptic devices`)");
   c.add_option("--uplift", o.uplift, "haptic (depth chaining, default) or weak2full")
       ->check(CLI::IsMember({"haptic", "weak2full"}));
-  c.add_option("--fx", o.fx, "focal length in pixels (default: boxes file, else sqrt(W^2+H^2))");
-  c.add_option("--fy", o.fy, "kept in the outputs; the formulas use fx for both axes");
-  c.add_option("--cx", o.cx, "principal point x (default W/2)");
-  c.add_option("--cy", o.cy, "principal point y (default H/2)");
-  c.add_option("--box-scale", o.box_scale, "crop side factor (1 for tight boxes; ~0.67 for detector boxes)")
-      ->check(CLI::PositiveNumber);
-  c.add_option("--box-smoothing", o.smoothing, "official (the demo's AdamW smoothing) or none")
+  c.add_option("--fx", o.fx, "focal length in pixels (default: the boxes file's, else sqrt(W^2+H^2))")
+      ->check(finite_number(true, "a focal length in pixels"));
+  c.add_option("--fy", o.fy, "kept in the outputs; the formulas use fx for both axes (default: fx)")
+      ->check(finite_number(true, "a focal length in pixels"));
+  c.add_option("--cx", o.cx, "principal point x in pixels (default: the boxes file's, else W/2)")
+      ->check(finite_number(false, "a number of pixels"));
+  c.add_option("--cy", o.cy, "principal point y in pixels (default: the boxes file's, else H/2)")
+      ->check(finite_number(false, "a number of pixels"));
+  c.add_option("--box-scale", o.box_scale, "crop side factor (default 1, for tight boxes; ~0.67 for detector boxes)")
+      ->check(finite_number(true, "a crop side factor"));
+  c.add_option("--box-smoothing", o.smoothing, "official (default: the demo's AdamW smoothing) or none")
       ->check(CLI::IsMember({"official", "none"}));
-  c.add_option("--window", o.window, "frames per window T (default: the weights' own, 8)");
-  c.add_flag("--f16", o.f16, "round float32 weights to fp16 on the device (halves device memory)");
-  c.add_flag("--no-videos", o.no_videos, "skip overlay.mp4 and <track>_side.mp4");
-  c.add_flag("-q,--quiet", o.quiet, "no progress on stderr");
+  c.add_option("--window", o.window, "frames per network window T (default: the weights' own, 8; at least 2 "
+                                     "with --uplift haptic, whose depth chain links windows; 1 with weak2full)")
+      ->check(int_range(1, 1 << 20, "frames per window (2..the model's frame table, 30 for HaPTIC)"));
+  c.add_option("--video-size", o.video_size, "longest side of overlay.mp4 in pixels (default 1280; 0: the "
+                                              "video's own size, much slower at 4K)")
+      ->check(CLI::Validator(
+          [](std::string& v) -> std::string {
+            char* end = nullptr;
+            const long x = std::strtol(v.c_str(), &end, 10);
+            if (v.empty() || *end != '\0' || !(x == 0 || (x >= 16 && x <= 16384)))
+              return "expected 0 (the video's size) or 16..16384 pixels, got '" + v + "'";
+            return "";
+          },
+          "PIXELS"));
+  c.add_flag("--skip-bad-images", o.skip_bad_images, "an image of a --video folder that does not decode (or a JPEG "
+                                                      "cut short) becomes an invalid frame instead of an error "
+                                                      "(default: stop, naming the file)");
+  c.add_flag("--f16", o.f16, "round float32 weights to fp16 on the device (halves device memory; default off)");
+  c.add_flag("--no-videos", o.no_videos, "skip overlay.mp4 and <track>_side.mp4 (default: write them)");
+  c.add_flag("-q,--quiet", o.quiet, "no progress or notes on stderr (default: progress for every stage)");
+  c.footer(kRunFooter);
 }
 
 RunOptions to_run_options(const RunCli& o) {
@@ -42,15 +111,34 @@ RunOptions to_run_options(const RunCli& o) {
   r.out = o.out;
   r.uplift = o.uplift == "weak2full" ? Uplift::Weak2Full : Uplift::Haptic;
   r.intrinsics = {o.fx, o.fy, o.cx, o.cy};
+  check_intrinsics_flags(r.intrinsics, "--");
+  if (!(std::isfinite(o.box_scale) && o.box_scale > 0))
+    throw InputError("--box-scale " + std::to_string(o.box_scale) + ": expected a finite crop side factor > 0");
   r.box_scale = o.box_scale;
   r.smoothing = o.smoothing == "none" ? BoxSmoothing::None : BoxSmoothing::Official;
-  r.window = o.window;
+  r.window_given = o.window.has_value();
+  r.window = o.window.value_or(0);
+  if (r.window_given && r.window < 2 && r.uplift == Uplift::Haptic)
+    throw InputError("--window " + std::to_string(r.window) + ": the haptic uplift chains depth from one window "
+                     "to the next through their shared frame, so it needs T >= 2 (--uplift weak2full allows 1)");
+  if (r.window_given && r.window < 1)
+    throw InputError("--window " + std::to_string(r.window) + ": expected at least 1 frame per window");
   r.quiet = o.quiet;
   r.videos = !o.no_videos;
+  r.video_size = o.video_size;
+  r.skip_bad_images = o.skip_bad_images;
+  r.force = o.force;
   return r;
 }
 
-LoadedModel load_model(const RunCli& o) {
+void resolve_run_backend(RunCli& o) {
+  if (o.backend != "auto" && !o.backend_why.empty()) return;
+  const BackendChoice c = resolve_backend(o.backend, o.device, o.quiet);
+  o.backend_why = c.why;
+}
+
+LoadedModel load_model(RunCli& o) {
+  resolve_run_backend(o);
   LoadedModel m;
   // The hash reads the file byte by byte (3 s for ViT-H): beside the load, not after it.
   std::future<std::string> hash = std::async(std::launch::async, file_hash_fnv1a64, o.weights);

@@ -13,19 +13,30 @@ namespace haptic {
 
 struct RunCli {
   std::string video, boxes, weights, mano, out;
-  std::string backend = "vulkan", uplift = "haptic", smoothing = "official";
+  std::string backend = "auto", uplift = "haptic", smoothing = "official";
+  std::string backend_why;  // set by resolve_backend (host/backend_choice.h)
   std::optional<float> fx, fy, cx, cy;
   float box_scale = 1.f;
-  int window = 0;
+  std::optional<int> window;
   int device = -1;
-  bool quiet = false, no_videos = false, f16 = false;
+  int video_size = 1280;
+  bool quiet = false, no_videos = false, f16 = false, force = false, skip_bad_images = false;
 };
 
-// Adds the options to `c`; `inputs` adds --video, --boxes and --out (run), which the demo
-// makes itself.
+// The gap rule and the defaults, for --help (README "Boxes, gaps and defaults" says the same).
+extern const char* const kRunFooter;
+
+// Adds the options to `c`; `inputs` adds --video, --boxes, --weights and --out (run), which
+// the demo makes itself. Every option's help states its default.
 void add_run_options(CLI::App& c, RunCli& o, bool inputs);
 
+// The command-line values checked (InputError naming the option: a non-finite or
+// non-positive focal length, a non-finite principal point, ...) and turned into options.
 RunOptions to_run_options(const RunCli& o);
+
+// Replaces o.backend "auto" by the choice for this machine and says why on stderr (unless
+// quiet); call before anything touches Vulkan. load_model calls it too.
+void resolve_run_backend(RunCli& o);
 
 // The file's weights are not kept: the network holds its own copy (float32 on the CPU path, the
 // device's on Vulkan), and keeping the file's too would double the resident memory of a run
@@ -38,6 +49,6 @@ struct LoadedModel {
 
 // Loads the weights and the hand model (--mano, else the weights' mano.* tensors; neither is
 // an error telling the user where to get one) and builds the network on the chosen backend.
-LoadedModel load_model(const RunCli& o);
+LoadedModel load_model(RunCli& o);
 
 }  // namespace haptic

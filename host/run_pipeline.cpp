@@ -2,16 +2,23 @@
 
 #include "host/boxes_file.h"
 #include "host/outputs/glb_writer.h"
+#include "host/outputs/overlay_stream.h"
 #include "host/outputs/overlay_video.h"
 #include "host/outputs/side_view.h"
 #include "host/outputs/track_files.h"
 #include "host/preprocess.h"
 #include "host/progress.h"
+#include "host/run_folder.h"
 #include "host/video_source.h"
 
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <atomic>
+#include <future>
+#include <optional>
+#include <set>
+#include <thread>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -28,6 +35,25 @@ static_assert(kImageFloats == size_t(3) * kCropSize * kCropSize, "clip tensors h
 
 }  // namespace
 
+namespace {
+
+// Frames the boxes file covers: a JSON track's entry count, a CSV track's last frame + 1.
+int64_t boxes_frames(const BoxesFile& bf, std::string* which) {
+  int64_t most = 0;
+  for (size_t i = 0; i < bf.tracks.size(); ++i) {
+    const Track& t = bf.tracks[i];
+    const int64_t n = bf.csv ? (t.csv_rows.empty() ? 0 : t.csv_rows.back().frame + 1) : int64_t(t.boxes.size());
+    if (n > most) {
+      most = n;
+      *which = bf.csv ? "track '" + t.id + "' (line " + std::to_string(t.csv_rows.back().line) + ")"
+                      : "tracks[" + std::to_string(i) + "] ('" + t.id + "')";
+    }
+  }
+  return most;
+}
+
+}  // namespace
+
 VideoPlan plan_video(const RunOptions& opts, const ModelConfig& c, const VideoSource& video) {
   VideoPlan p;
   p.width = video.width();
@@ -36,13 +62,30 @@ VideoPlan plan_video(const RunOptions& opts, const ModelConfig& c, const VideoSo
   p.fps = video.fps();
   const int64_t n = p.frames;
   BoxesFile bf = read_boxes_file(opts.boxes);
+  // A video that stops decoding before the frame count its container declares is damaged or
+  // cut short: that, not the boxes file, is the problem when the boxes cover more frames than
+  // decode (issue 15: a cut mp4 was blamed on the boxes).
+  std::string which;
+  const int64_t covered = boxes_frames(bf, &which);
+  if (covered > n && video.declared_frames() > n)
+    throw InputError(opts.video + ": decoding stopped at frame " + std::to_string(n) + " of the " +
+                     std::to_string(video.declared_frames()) +
+                     " frames its container declares (the file is damaged or cut short); " + opts.boxes +
+                     " " + which + " covers " + std::to_string(covered) + " frames");
   check_boxes_against_video(bf, n, p.width, p.height, opts.boxes);
   p.intr = resolve_intrinsics(opts.intrinsics, bf.intrinsics, p.width, p.height);
-  p.T = opts.window ? opts.window : c.dec.num_frames;
-  if (p.T < 1 || p.T > c.dec.pos_table_len)
-    throw InputError("--window " + std::to_string(p.T) + ": the model's frame table has " +
-                     std::to_string(c.dec.pos_table_len) + " rows (1.." +
-                     std::to_string(c.dec.pos_table_len) + ")");
+  // T: the depth chain of the haptic uplift starts each window from the previous window's last
+  // slot, so T = 1 would give every frame the first frame's depth.
+  const int lo = opts.uplift == Uplift::Haptic ? 2 : 1, hi = c.dec.pos_table_len;
+  p.T = opts.window || opts.window_given ? opts.window : c.dec.num_frames;
+  if (p.T < lo || p.T > hi)
+    throw InputError("--window " + std::to_string(p.T) + ": expected " + std::to_string(lo) + ".." +
+                     std::to_string(hi) + " frames per window (the model's frame table has " +
+                     std::to_string(hi) + " rows" +
+                     (opts.uplift == Uplift::Haptic ? "; the haptic uplift chains depth across windows "
+                                                      "and needs T >= 2, --uplift weak2full allows 1"
+                                                    : "") +
+                     ")");
   if (c.image_size != kCropSize)
     throw InputError("the weights expect " + std::to_string(c.image_size) +
                      " px images; the pipeline makes " + std::to_string(kCropSize));
@@ -54,6 +97,26 @@ VideoPlan plan_video(const RunOptions& opts, const ModelConfig& c, const VideoSo
       p.skipped.push_back("track '" + t.id + "' skipped: " + why);
       if (!opts.quiet) std::fprintf(stderr, "haptic: warning: %s\n", p.skipped.back().c_str());
       continue;
+    }
+    // Tiny boxes are blown up to the 256 px crop (a 16 px hand 16x): the network never saw
+    // such blur in training, so the estimate there is poor.
+    int64_t tiny = 0;
+    float smallest = 1e30f;
+    for (const auto& b : t.boxes)
+      if (b) {
+        const float side = std::max(b->x2 - b->x1, b->y2 - b->y1);
+        smallest = std::min(smallest, side);
+        tiny += side < kTinyBoxSide;
+      }
+    if (tiny) {
+      char msg[256];
+      std::snprintf(msg, sizeof msg,
+                    "track '%s': %lld box(es) smaller than %d px (smallest %.3g px): the network sees "
+                    "%d px crops, so these are blown up over %dx and their estimates are unreliable",
+                    t.id.c_str(), (long long)tiny, kTinyBoxSide, double(smallest), kCropSize,
+                    kCropSize / kTinyBoxSide);
+      p.warnings.push_back(msg);
+      if (!opts.quiet) std::fprintf(stderr, "haptic: warning: %s\n", msg);
     }
     PreparedTrack pt;
     pt.track = std::move(t);
@@ -85,8 +148,11 @@ void WindowProducer::decode_through(int64_t last, StageTimes& times) {
   while (video_.position() <= last) {
     auto t0 = Clock::now();
     const int64_t f = video_.position();
-    if (!video_.next(rgb)) throw InputError(path_ + ": ended before frame " + std::to_string(f));
+    if (!video_.next(rgb))
+      throw InputError(path_ + ": decoding stopped at frame " + std::to_string(f) + " of " +
+                       std::to_string(plan_.frames));
     times.decode += since(t0);
+    if (on_frame_) on_frame_(f, rgb);
     t0 = Clock::now();
     FrameTensors ft;
     ft.crop.resize(B);
@@ -174,11 +240,22 @@ std::vector<ClipOut> run_clips(Network& net, const ManoModel& mano,
   return outs;
 }
 
+UpliftWindow uplift_window(const PreparedTrack& p, const Window& w, const ClipOut& out) {
+  UpliftWindow uw;
+  uw.box_size = window_box_size(p.sides, w.frames);
+  for (size_t t = 0; t < w.frames.size(); ++t) {
+    const SlotOut& s = out[t];
+    const int64_t f = w.frames[t];
+    uw.slots.push_back({s.s, s.ux, s.uy, s.depth, p.cs.centre[2 * f], p.cs.centre[2 * f + 1]});
+  }
+  return uw;
+}
+
 std::vector<TrackResult> assemble_tracks(const VideoPlan& plan,
                                          const std::vector<std::vector<ClipOut>>& outs,
                                          Uplift mode, const ManoModel& mano, const ModelConfig& c) {
   const int64_t n = plan.frames;
-  const int T = plan.T, J = c.dec.npose / 6;
+  const int J = c.dec.npose / 6;
   const auto& windows = plan.windows;
   if (outs.size() != plan.tracks.size()) throw std::logic_error("assemble_tracks: one output per track");
   std::vector<int64_t> faces(mano.faces.begin(), mano.faces.end());
@@ -188,14 +265,7 @@ std::vector<TrackResult> assemble_tracks(const VideoPlan& plan,
     if (outs[b].size() != windows.size()) throw std::logic_error("assemble_tracks: one output per window");
     CameraSetup cam{plan.width, plan.height, plan.intr, p.track.left};
     std::vector<UpliftWindow> uw(windows.size());
-    for (size_t w = 0; w < windows.size(); ++w) {
-      uw[w].box_size = window_box_size(p.sides, windows[w].frames);
-      for (int t = 0; t < T; ++t) {
-        const SlotOut& s = outs[b][w][size_t(t)];
-        const int64_t f = windows[w].frames[size_t(t)];
-        uw[w].slots.push_back({s.s, s.ux, s.uy, s.depth, p.cs.centre[2 * f], p.cs.centre[2 * f + 1]});
-      }
-    }
+    for (size_t w = 0; w < windows.size(); ++w) uw[w] = uplift_window(p, windows[w], outs[b][w]);
     const auto tr = uplift(uw, mode, cam);
 
     TrackResult res;
@@ -239,19 +309,72 @@ std::vector<TrackResult> assemble_tracks(const VideoPlan& plan,
       to_camera(s.joints.data(), K, t, p.track.left, &res.joints[size_t(f) * K * 3]);
       project(&res.joints[size_t(f) * K * 3], K, plan.intr, &res.keypoints_2d[size_t(f) * K * 2]);
     }
+    // A frame whose image did not decode (skipped with --skip-bad-images) has no result.
+    for (int64_t f : plan.bad_frames) res.valid[size_t(f)] = 0;
     results.push_back(std::move(res));
   }
   return results;
 }
 
-RunResult infer_video(const RunOptions& opts, Network& net, const ManoModel& mano) {
+namespace {
+
+// Lifts each window's results as soon as the window is done and hands every frame whose result
+// is then final to the overlay, so overlay.mp4 is drawn while the network runs. The same
+// arithmetic as assemble_tracks (UpliftChain is what uplift() runs), so the same meshes.
+class OverlayFeeder {
+ public:
+  OverlayFeeder(const VideoPlan& plan, Uplift mode, const ManoModel& mano, OverlayStream& out)
+      : plan_(plan), mano_(mano), out_(out) {
+    for (const auto& p : plan.tracks)
+      chains_.emplace_back(mode, CameraSetup{plan.width, plan.height, plan.intr, p.track.left});
+  }
+
+  // outs[track] of window w; windows in order.
+  void window_done(size_t w, const std::vector<ClipOut>& outs, const VideoSource& video) {
+    const size_t B = plan_.tracks.size();
+    std::vector<std::vector<Vec3>> tr(B);
+    for (size_t b = 0; b < B; ++b) tr[b] = chains_[b].next(uplift_window(plan_.tracks[b], plan_.windows[w], outs[b]));
+    const size_t V = size_t(mano_.V);
+    for (int64_t f : plan_.windows[w].frames) {
+      const SlotRef ref = plan_.refs[size_t(f)];
+      if (size_t(ref.window) != w || given_.count(f)) continue;
+      given_.insert(f);
+      std::vector<std::vector<float>> verts(B);
+      std::vector<uint8_t> interp(B, 0);
+      if (!video.is_bad(f))
+        for (size_t b = 0; b < B; ++b) {
+          const PreparedTrack& p = plan_.tracks[b];
+          verts[b].resize(V * 3);
+          to_camera(outs[b][size_t(ref.slot)].vertices.data(), V, tr[b][size_t(ref.slot)], p.track.left,
+                    verts[b].data());
+          interp[b] = p.filled.valid[size_t(f)] ? 0 : 1;
+        }
+      out_.add_result(f, std::move(verts), std::move(interp));
+    }
+  }
+
+ private:
+  const VideoPlan& plan_;
+  const ManoModel& mano_;
+  OverlayStream& out_;
+  std::vector<UpliftChain> chains_;
+  std::set<int64_t> given_;
+};
+
+// Decodes, runs the network window by window and lifts: the core of infer_video and
+// run_video. `overlay` (optional) gets every frame and its result as they come.
+RunResult infer_planned(const RunOptions& opts, Network& net, const ManoModel& mano, VideoSource& video,
+                        VideoPlan& plan, OverlayStream* overlay) {
   RunResult r;
-  VideoSource video(opts.video);
-  const VideoPlan plan = plan_video(opts, net.config(), video);
   r.skipped = plan.skipped;
   WindowProducer producer(plan, video, opts.video);
+  std::optional<OverlayFeeder> feeder;
+  if (overlay) {
+    producer.on_frame([overlay](int64_t f, const cv::Mat& rgb) { overlay->add_frame(f, rgb); });
+    feeder.emplace(plan, opts.uplift, mano, *overlay);
+  }
   std::vector<std::vector<ClipOut>> outs(plan.tracks.size(), std::vector<ClipOut>(plan.windows.size()));
-  Progress progress("haptic run", plan.frames, opts.quiet);
+  Progress progress("haptic run: network", plan.frames, opts.quiet);
   for (size_t w = 0; w < plan.windows.size(); ++w) {
     const std::vector<ClipTensors> clips = producer.produce(w, r.times);
     std::vector<const ClipTensors*> ptrs;
@@ -259,42 +382,152 @@ RunResult infer_video(const RunOptions& opts, Network& net, const ManoModel& man
     auto t0 = Clock::now();
     std::vector<ClipOut> o = run_clips(net, mano, ptrs, plan.T);
     r.times.network += since(t0);
+    if (feeder) feeder->window_done(w, o, video);
     for (size_t b = 0; b < o.size(); ++b) outs[b][w] = std::move(o[b]);
     const auto& frames = plan.windows[w].frames;
     progress.update(std::min<int64_t>(*std::max_element(frames.begin(), frames.end()) + 1, plan.frames));
   }
   progress.finish();
+  for (const auto& [f, why] : video.bad_frames()) {
+    plan.bad_frames.push_back(f);
+    r.skipped.push_back("frame " + std::to_string(f) + " skipped: " + why);
+    if (!opts.quiet) std::fprintf(stderr, "haptic: warning: %s\n", r.skipped.back().c_str());
+  }
+  for (const auto& w : plan.warnings) r.skipped.push_back(w);
 
   auto t0 = Clock::now();
   r.tracks = assemble_tracks(plan, outs, opts.uplift, mano, net.config());
   r.times.uplift = since(t0);
   r.frames = plan.frames;
   r.fps = plan.fps;
+  r.T = plan.T;
   return r;
 }
 
-void write_outputs(const RunOptions& opts, const RunResult& r, const std::string& device,
+std::string absolute_path(const std::string& p) {
+  if (p.empty()) return p;
+  std::error_code ec;
+  const auto a = std::filesystem::absolute(p, ec);
+  return ec ? p : a.lexically_normal().string();
+}
+
+// npz, json, glb of every track (this thread) and the side views (one worker thread each),
+// with one progress line over the side views' frames and `overlay`'s frames still to draw.
+void write_track_files(const std::string& dir, const RunOptions& opts, const RunResult& r, float fps,
+                       OverlayStream* overlay) {
+  namespace fs = std::filesystem;
+  std::atomic<int64_t> side_done{0};
+  std::vector<std::future<void>> sides;
+  if (opts.videos)
+    for (size_t i = 0; i < r.tracks.size(); ++i)
+      sides.push_back(std::async(std::launch::async, [&, i] {
+        const TrackResult& t = r.tracks[i];
+        write_side_video((fs::path(dir) / t.id).string() + "_side.mp4", t, 640, 480, fps, int(i),
+                         [&](int) { side_done.fetch_add(1); });
+      }));
+  for (const TrackResult& t : r.tracks) {
+    const fs::path base = fs::path(dir) / t.id;
+    write_track_npz(base.string() + ".npz", t);
+    write_track_json(base.string() + ".json", t);
+    write_track_glb(base.string() + ".glb", t, fps);
+  }
+  const int64_t overlay_left = overlay ? overlay->frames() - overlay->frames_written() : 0;
+  const int64_t overlay_start = overlay ? overlay->frames_written() : 0;
+  const int64_t total = overlay_left + int64_t(sides.size()) * r.frames;
+  Progress progress("haptic run: writing videos", total, opts.quiet || total == 0);
+  const auto done = [&] {
+    return side_done.load() + (overlay ? overlay->frames_written() - overlay_start : 0);
+  };
+  for (auto& f : sides) {
+    while (f.wait_for(std::chrono::milliseconds(200)) != std::future_status::ready) progress.update(done());
+    f.get();
+  }
+  if (overlay) {
+    while (!overlay->stopped()) {
+      progress.update(done());
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    overlay->finish();
+  }
+  progress.finish();
+}
+
+}  // namespace
+
+RunResult infer_video(const RunOptions& opts, Network& net, const ManoModel& mano) {
+  VideoSource video(opts.video, opts.skip_bad_images);
+  VideoPlan plan = plan_video(opts, net.config(), video);
+  return infer_planned(opts, net, mano, video, plan, nullptr);
+}
+
+namespace {
+
+void write_summary_with(const std::string& dir, const RunOptions& opts, const RunResult& r, const StageTimes& tm,
+                        const std::string& device, const std::string& backend, const std::string& final_dir) {
+  namespace fs = std::filesystem;
+  // Paths inside the folder being written are recorded where they will be once it is in place.
+  const std::string here = absolute_path(dir) + "/";
+  const auto recorded = [&](const std::string& p) {
+    const std::string a = absolute_path(p);
+    if (!final_dir.empty() && a.compare(0, here.size(), here) == 0) return final_dir + "/" + a.substr(here.size());
+    return a;
+  };
+  const double total = tm.wall > 0 ? tm.wall : tm.decode + tm.preprocess + tm.network + tm.uplift + tm.write;
+  nlohmann::json s = opts.summary_extra;
+  s["device"] = device;
+  s["backend"] = backend;
+  s["video"] = recorded(opts.video);
+  s["boxes"] = recorded(opts.boxes);
+  if (s.contains("weights") && s["weights"].is_object() && s["weights"].contains("path"))
+    s["weights"]["path"] = recorded(s["weights"]["path"].get<std::string>());
+  if (s.contains("hand_model") && s["hand_model"].is_string() && fs::exists(s["hand_model"].get<std::string>()))
+    s["hand_model"] = recorded(s["hand_model"].get<std::string>());
+  s["frames"] = r.frames;
+  s["window"] = r.T;
+  s["tracks"] = nlohmann::json::array();
+  for (const auto& t : r.tracks) {
+    int64_t interpolated = 0;
+    for (uint8_t v : t.interpolated) interpolated += v;
+    s["tracks"].push_back({{"id", t.id}, {"side", t.left ? "left" : "right"}, {"interpolated_frames", interpolated}});
+  }
+  s["skipped"] = r.skipped;
+  s["uplift"] = opts.uplift == Uplift::Haptic ? "haptic" : "weak2full";
+  s["box_smoothing"] = opts.smoothing == BoxSmoothing::Official ? "official" : "none";
+  s["box_scale"] = opts.box_scale;
+  s["video_size"] = opts.videos ? nlohmann::json(opts.video_size) : nlohmann::json();
+  if (!r.tracks.empty()) {
+    const Intrinsics& k = r.tracks[0].intr;
+    s["intrinsics"] = {{"fx", k.fx}, {"fy", k.fy}, {"cx", k.cx}, {"cy", k.cy}};
+  }
+  s["seconds"] = {{"decode", tm.decode}, {"preprocess", tm.preprocess}, {"network", tm.network},
+                  {"uplift", tm.uplift}, {"write", tm.write}, {"total", total}};
+  s["frames_per_second"] = total > 0 ? double(r.frames) / total : 0.0;
+  s["network_frames_per_second"] = tm.network > 0 ? double(r.frames) / tm.network : 0.0;
+  write_summary_json((fs::path(dir) / "summary.json").string(), s);
+}
+
+}  // namespace
+
+void write_run_summary(const std::string& dir, const RunOptions& opts, const RunResult& r,
+                       const std::string& device, const std::string& backend, const std::string& final_dir) {
+  write_summary_with(dir, opts, r, r.times, device, backend, final_dir);
+}
+
+void write_outputs(const RunOptions& opts, const RunResult& r0, const std::string& device,
                    const std::string& backend) {
   namespace fs = std::filesystem;
   auto t0 = Clock::now();
   std::error_code ec;
   fs::create_directories(opts.out, ec);
   if (!fs::is_directory(opts.out))
-    throw InputError("--out " + opts.out + ": cannot create the output folder");
+    throw InputError("--out " + opts.out + ": cannot create the output folder" +
+                     (ec ? " (" + ec.message() + ")" : std::string()));
   // Opening the video counts its frames by decoding it, so it is opened only when its frames
   // (overlay) or its frame rate (not known from the inference) are needed.
   std::unique_ptr<VideoSource> video;
-  if (opts.videos || r.fps <= 0) video = std::make_unique<VideoSource>(opts.video);
-  const float fps = float(r.fps > 0 ? r.fps : video->fps());
-  for (size_t i = 0; i < r.tracks.size(); ++i) {
-    const TrackResult& t = r.tracks[i];
-    const fs::path base = fs::path(opts.out) / t.id;
-    write_track_npz(base.string() + ".npz", t);
-    write_track_json(base.string() + ".json", t);
-    write_track_glb(base.string() + ".glb", t, fps);
-    if (opts.videos)
-      write_side_video(base.string() + "_side.mp4", t, 640, 480, fps, int(i));
-  }
+  if (opts.videos || r0.fps <= 0) video = std::make_unique<VideoSource>(opts.video, opts.skip_bad_images);
+  const float fps = float(r0.fps > 0 ? r0.fps : video->fps());
+  write_track_files(opts.out, opts, r0, fps, nullptr);
   if (opts.videos) {
     cv::Mat rgb;
     FrameSource frames = [&](cv::Mat& bgr) {
@@ -302,37 +535,40 @@ void write_outputs(const RunOptions& opts, const RunResult& r, const std::string
       cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
       return true;
     };
-    write_overlay_video((fs::path(opts.out) / "overlay.mp4").string(), frames, r.tracks, fps);
+    write_overlay_video((fs::path(opts.out) / "overlay.mp4").string(), frames, r0.tracks, fps, opts.video_size);
   }
-  const double write_s = since(t0);
-  const double total = r.times.decode + r.times.preprocess + r.times.network + r.times.uplift + write_s;
-  nlohmann::json s = opts.summary_extra;
-  s["device"] = device;
-  s["backend"] = backend;
-  s["video"] = opts.video;
-  s["boxes"] = opts.boxes;
-  s["frames"] = r.frames;
-  s["tracks"] = nlohmann::json::array();
-  for (const auto& t : r.tracks) s["tracks"].push_back({{"id", t.id}, {"side", t.left ? "left" : "right"}});
-  s["skipped"] = r.skipped;
-  s["uplift"] = opts.uplift == Uplift::Haptic ? "haptic" : "weak2full";
-  s["box_smoothing"] = opts.smoothing == BoxSmoothing::Official ? "official" : "none";
-  s["box_scale"] = opts.box_scale;
-  if (!r.tracks.empty()) {
-    const Intrinsics& k = r.tracks[0].intr;
-    s["intrinsics"] = {{"fx", k.fx}, {"fy", k.fy}, {"cx", k.cx}, {"cy", k.cy}};
-  }
-  s["seconds"] = {{"decode", r.times.decode}, {"preprocess", r.times.preprocess},
-                  {"network", r.times.network}, {"uplift", r.times.uplift}, {"write", write_s},
-                  {"total", total}};
-  s["frames_per_second"] = total > 0 ? double(r.frames) / total : 0.0;
-  s["network_frames_per_second"] = r.times.network > 0 ? double(r.frames) / r.times.network : 0.0;
-  write_summary_json((fs::path(opts.out) / "summary.json").string(), s);
+  StageTimes times = r0.times;
+  times.write = since(t0);
+  write_summary_with(opts.out, opts, r0, times, device, backend, "");
 }
 
-RunResult run_video(const RunOptions& opts, Network& net, const ManoModel& mano) {
-  RunResult r = infer_video(opts, net, mano);
-  write_outputs(opts, r, net.device_name(), opts.summary_extra.value("backend", ""));
+RunResult run_video(const RunOptions& opts, Network& net, const ManoModel& mano, RunOutputFolder* given) {
+  const auto t_start = Clock::now();
+  // Everything about the output folder is checked before the first frame is decoded.
+  std::optional<RunOutputFolder> own;
+  if (!given) own.emplace(opts.out, opts.force);
+  RunOutputFolder& folder = given ? *given : *own;
+  const std::string dir = folder.staging();
+  auto t0 = Clock::now();
+  VideoSource video(opts.video, opts.skip_bad_images);
+  const double open_s = since(t0);
+  VideoPlan plan = plan_video(opts, net.config(), video);
+  std::unique_ptr<OverlayStream> overlay;
+  if (opts.videos) {
+    std::vector<OverlayTrack> ot;
+    std::vector<int64_t> faces(mano.faces.begin(), mano.faces.end());
+    for (const auto& p : plan.tracks) ot.push_back({faces_for_side(faces, p.track.left), plan.intr, mano.V});
+    overlay = std::make_unique<OverlayStream>((std::filesystem::path(dir) / "overlay.mp4").string(), plan.width,
+                                              plan.height, plan.frames, plan.fps, opts.video_size, std::move(ot));
+  }
+  RunResult r = infer_planned(opts, net, mano, video, plan, overlay.get());
+  r.times.decode += open_s;  // opening counts the frames by decoding the video once
+  t0 = Clock::now();
+  write_track_files(dir, opts, r, float(r.fps), overlay.get());
+  r.times.write = since(t0);
+  r.times.wall = since(t_start);
+  write_run_summary(dir, opts, r, net.device_name(), opts.summary_extra.value("backend", ""), folder.final_dir());
+  folder.commit();
   return r;
 }
 

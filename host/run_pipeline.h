@@ -21,6 +21,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <string>
@@ -31,39 +32,60 @@ namespace cv { class Mat; }
 namespace haptic {
 
 class VideoSource;
+class RunOutputFolder;
 
 struct RunOptions {
+  // out: the folder the files are written into (run_video: the final folder, built in a
+  // staging sibling and swapped in; write_outputs: exactly there).
   std::string video, boxes, out;
   Uplift uplift = Uplift::Haptic;
   IntrinsicsFlags intrinsics;
   float box_scale = 1.f;
   BoxSmoothing smoothing = BoxSmoothing::Official;
-  int window = 0;            // T; 0: the weights' num_frames
+  int window = 0;            // T; 0 and not window_given: the weights' num_frames
+  bool window_given = false; // --window was given (then 0 is refused, not the default)
   bool quiet = false;
   bool videos = true;        // overlay.mp4 and <id>_side.mp4
+  int video_size = 1280;     // long side of overlay.mp4 at most (0: the video's size)
+  bool skip_bad_images = false;  // an image of a folder that does not decode: frame invalid
+  bool force = false;        // run_video: replace a non-empty --out that holds no earlier run
   nlohmann::json summary_extra;  // merged into summary.json (device, weights, ...)
 };
 
 struct StageTimes {
   double decode = 0, preprocess = 0, network = 0, uplift = 0, write = 0;
+  double wall = 0;  // end to end, from opening the video to the last file (0: the stages' sum)
 };
 
 struct RunResult {
   std::vector<TrackResult> tracks;
   std::vector<std::string> skipped;  // warnings: tracks left out and why
   int64_t frames = 0;
+  int T = 0;       // frames per network window
   double fps = 0;  // the video's frame rate (0: unknown, write_outputs reads it from the video)
   StageTimes times;
 };
 
-// Checks every input before computing anything (so bad input leaves no output), runs the
-// network window by window, lifts to camera space and writes the files into opts.out.
-RunResult run_video(const RunOptions& opts, Network& net, const ManoModel& mano);
+// Checks every input before computing anything (so bad input leaves no output; an unwritable
+// --out is found before the video is decoded), runs the network window by window while
+// overlay.mp4 is drawn and encoded on a worker thread, lifts to camera space, writes the files
+// (side views on worker threads) into a staging sibling of opts.out and swaps it in
+// (host/run_folder.h). Progress on stderr for every stage unless quiet.
+// `folder`: made by the caller before loading the model (so a bad --out is found at once);
+// null: run_video makes it from opts.out and opts.force.
+RunResult run_video(const RunOptions& opts, Network& net, const ManoModel& mano, RunOutputFolder* folder = nullptr);
 
 // The same without writing files (tests, and callers that write elsewhere).
 RunResult infer_video(const RunOptions& opts, Network& net, const ManoModel& mano);
 void write_outputs(const RunOptions& opts, const RunResult& r, const std::string& device,
                    const std::string& backend);
+
+// summary.json of a run into `dir`: paths absolute (so `refine --run` works from anywhere),
+// the options, T, the stage times and both speeds (end to end and the network's).
+// `final_dir`: the folder `dir` becomes once committed; paths inside `dir` are recorded there.
+void write_run_summary(const std::string& dir, const RunOptions& opts, const RunResult& r,
+                       const std::string& device, const std::string& backend,
+                       const std::string& final_dir = "");
 
 // ---- The stages ----
 
@@ -85,7 +107,13 @@ struct VideoPlan {
   std::vector<Window> windows;
   std::vector<SlotRef> refs;          // where each frame's result comes from
   std::vector<std::string> skipped;   // tracks left out and why
+  std::vector<std::string> warnings;  // tracks kept with a caution (tiny boxes)
+  std::vector<int64_t> bad_frames;    // images skipped by --skip-bad-images (after decoding)
 };
+
+// Boxes whose longer side is below this many pixels get a warning: the crop blows them up to
+// the network's 256 px over 8x.
+constexpr int kTinyBoxSide = 32;
 
 // Reads and checks the boxes against the opened video and the model (InputError naming the
 // file and field), fills gaps, smooths the boxes and cuts the windows. Warnings about skipped
@@ -110,6 +138,9 @@ class WindowProducer {
   };
 
   WindowProducer(const VideoPlan& plan, VideoSource& video, const std::string& video_path);
+  // Called with each frame as it is decoded (8-bit RGB, shared: not to be modified), before
+  // its tensors are made: the overlay takes its frames from here, so the video is decoded once.
+  void on_frame(std::function<void(int64_t, const cv::Mat&)> f) { on_frame_ = std::move(f); }
   ~WindowProducer();
   size_t windows() const;
   // The clips of window w (one per plan track); windows must be asked for in order.
@@ -122,6 +153,7 @@ class WindowProducer {
   VideoSource& video_;
   std::string path_;
   std::map<int64_t, FrameTensors> cache_;
+  std::function<void(int64_t, const cv::Mat&)> on_frame_;
   bool need_side_[2] = {false, false};
   size_t next_ = 0;
 };
@@ -137,6 +169,9 @@ using ClipOut = std::vector<SlotOut>;  // T slots
 // per clip. The network must carry the hand model.
 std::vector<ClipOut> run_clips(Network& net, const ManoModel& mano,
                                const std::vector<const ClipTensors*>& clips, int T);
+
+// The uplift input of one track's window from its network outputs.
+UpliftWindow uplift_window(const PreparedTrack& p, const Window& w, const ClipOut& out);
 
 // outs[track][window] from run_clips, lifted to camera space: one result per plan track.
 std::vector<TrackResult> assemble_tracks(const VideoPlan& plan,

@@ -1,8 +1,11 @@
 #include "host/trajectory.h"
 
+#include "model/io/array.h"
 #include "model/mano/mirror.h"
 
 #include <cmath>
+#include <cstdio>
+#include <utility>
 #include <stdexcept>
 #include <string>
 
@@ -15,6 +18,20 @@ Intrinsics default_intrinsics(int width, int height) {
   k.cx = float(width) / 2.0f;
   k.cy = float(height) / 2.0f;
   return k;
+}
+
+void check_intrinsics_flags(const IntrinsicsFlags& k, const std::string& prefix) {
+  const auto text = [](float v) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%g", double(v));
+    return std::string(b);
+  };
+  for (auto [v, name] : {std::pair{&k.fx, "fx"}, std::pair{&k.fy, "fy"}})
+    if (*v && !(std::isfinite(**v) && **v > 0))
+      throw InputError(prefix + name + " " + text(**v) + ": expected a finite focal length > 0 in pixels");
+  for (auto [v, name] : {std::pair{&k.cx, "cx"}, std::pair{&k.cy, "cy"}})
+    if (*v && !std::isfinite(**v))
+      throw InputError(prefix + name + " " + text(**v) + ": expected a finite principal point in pixels");
 }
 
 Intrinsics resolve_intrinsics(const IntrinsicsFlags& flags, const std::optional<Intrinsics>& file,
@@ -48,30 +65,34 @@ Vec3 weak_to_full(const SlotInput& in, float box_size, const CameraSetup& cam) {
 
 }  // namespace
 
+std::vector<Vec3> UpliftChain::next(const UpliftWindow& w) {
+  const size_t k = k_++;
+  if (w.slots.empty()) throw std::invalid_argument("uplift: window " + std::to_string(k) + " is empty");
+  std::vector<Vec3> out(w.slots.size());
+  if (mode_ == Uplift::Weak2Full) {
+    for (size_t s = 0; s < w.slots.size(); ++s) out[s] = weak_to_full(w.slots[s], w.box_size, cam_);
+    return out;
+  }
+  const float f = cam_.intr.fx;
+  if (k == 0) z0_ = weak_to_full(w.slots[0], w.box_size, cam_)[2];
+  const float d0 = w.slots[0].depth;
+  float last = z0_;
+  for (size_t s = 0; s < w.slots.size(); ++s) {
+    float d = w.slots[s].depth - d0 + z0_;
+    float b = 2.0f * f / d;
+    out[s] = translation(w.slots[s], b, d, cam_);
+    last = d;
+  }
+  z0_ = last;
+  return out;
+}
+
 std::vector<std::vector<Vec3>> uplift(const std::vector<UpliftWindow>& windows, Uplift mode,
                                       const CameraSetup& cam) {
-  std::vector<std::vector<Vec3>> out(windows.size());
-  const float f = cam.intr.fx;
-  float z0 = 0;
-  for (size_t k = 0; k < windows.size(); ++k) {
-    const UpliftWindow& w = windows[k];
-    if (w.slots.empty()) throw std::invalid_argument("uplift: window " + std::to_string(k) + " is empty");
-    out[k].resize(w.slots.size());
-    if (mode == Uplift::Weak2Full) {
-      for (size_t s = 0; s < w.slots.size(); ++s) out[k][s] = weak_to_full(w.slots[s], w.box_size, cam);
-      continue;
-    }
-    if (k == 0) z0 = weak_to_full(w.slots[0], w.box_size, cam)[2];
-    const float d0 = w.slots[0].depth;
-    float last = z0;
-    for (size_t s = 0; s < w.slots.size(); ++s) {
-      float d = w.slots[s].depth - d0 + z0;
-      float b = 2.0f * f / d;
-      out[k][s] = translation(w.slots[s], b, d, cam);
-      last = d;
-    }
-    z0 = last;
-  }
+  UpliftChain chain(mode, cam);
+  std::vector<std::vector<Vec3>> out;
+  out.reserve(windows.size());
+  for (const UpliftWindow& w : windows) out.push_back(chain.next(w));
   return out;
 }
 

@@ -8,6 +8,7 @@
 #include <array>
 #include <cstdint>
 #include <optional>
+#include <string>
 #include <vector>
 
 namespace haptic {
@@ -23,6 +24,10 @@ Intrinsics default_intrinsics(int width, int height);
 struct IntrinsicsFlags {
   std::optional<float> fx, fy, cx, cy;
 };
+// InputError unless every given value is finite and fx, fy are > 0 (a zero or negative focal
+// length puts the hand behind the camera or at infinity; NaN spreads through every output).
+// `prefix` starts each message ("--", "manifest.txt:3: ").
+void check_intrinsics_flags(const IntrinsicsFlags& flags, const std::string& prefix);
 Intrinsics resolve_intrinsics(const IntrinsicsFlags& flags, const std::optional<Intrinsics>& file,
                               int width, int height);
 
@@ -53,6 +58,20 @@ using Vec3 = std::array<float, 3>;
 // next window's z0 = this window's last d; t_z = d_t and the box scale b = 2 f / t_z.
 std::vector<std::vector<Vec3>> uplift(const std::vector<UpliftWindow>& windows, Uplift mode,
                                       const CameraSetup& cam);
+
+// The same one window at a time, for results wanted while later windows are still running
+// (the overlay drawn beside the network): next(w_k) gives what uplift() gives for window k.
+class UpliftChain {
+ public:
+  UpliftChain(Uplift mode, const CameraSetup& cam) : mode_(mode), cam_(cam) {}
+  std::vector<Vec3> next(const UpliftWindow& w);
+
+ private:
+  Uplift mode_;
+  CameraSetup cam_;
+  size_t k_ = 0;
+  float z0_ = 0;
+};
 
 // t_x, t_y for a box scale b (= box_size * s, or 2 f / t_z): u + 2 (c - W/2) / b - 2 (p - W/2) / b.
 Vec3 translation(const SlotInput& in, float b, float tz, const CameraSetup& cam);

@@ -9,6 +9,8 @@
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <mutex>
 
 #include <fcntl.h>
@@ -58,6 +60,37 @@ class QuietStderr {
   static inline int saved_ = -1;
 };
 
+// An image file decoded, or "" and why not. libjpeg decodes a JPEG cut short into an image
+// with a grey bottom and only warns on stderr ("Premature end of JPEG file"), so a JPEG must end
+// with its end-of-image marker (FF D9; trailing padding bytes allowed) to count as whole.
+cv::Mat read_image(const std::string& file, std::string& why) {
+  std::ifstream in(file, std::ios::binary);
+  std::vector<uchar> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (!in.good() && !in.eof()) {
+    why = "cannot read the file";
+    return {};
+  }
+  const bool jpeg = bytes.size() >= 2 && bytes[0] == 0xFF && bytes[1] == 0xD8;
+  if (jpeg) {
+    size_t end = bytes.size();
+    // Some writers pad the file after the marker.
+    while (end > 2 && !(bytes[end - 2] == 0xFF && bytes[end - 1] == 0xD9) &&
+           (bytes[end - 1] == 0x00 || bytes[end - 1] == '\n' || bytes[end - 1] == '\r'))
+      --end;
+    if (!(end >= 4 && bytes[end - 2] == 0xFF && bytes[end - 1] == 0xD9)) {
+      why = "the JPEG is cut short (no end-of-image marker; " + std::to_string(bytes.size()) + " bytes)";
+      return {};
+    }
+  }
+  cv::Mat img;
+  {
+    QuietStderr quiet;
+    if (!bytes.empty()) img = cv::imdecode(bytes, cv::IMREAD_COLOR);
+  }
+  if (img.empty()) why = bytes.empty() ? "the file is empty" : "cannot decode the image";
+  return img;
+}
+
 cv::Mat to_rgb(const cv::Mat& bgr) {
   cv::Mat rgb;
   if (bgr.channels() == 1)
@@ -71,7 +104,7 @@ cv::Mat to_rgb(const cv::Mat& bgr) {
 }
 }  // namespace
 
-VideoSource::VideoSource(const std::string& path) : path_(path) {
+VideoSource::VideoSource(const std::string& path, bool skip_bad_images) : path_(path), skip_bad_(skip_bad_images) {
   std::error_code ec;
   if (!fs::exists(path, ec)) throw InputError(path + ": no such video file or folder");
   if (fs::is_directory(path, ec)) {
@@ -80,11 +113,17 @@ VideoSource::VideoSource(const std::string& path) : path_(path) {
     std::sort(images_.begin(), images_.end());
     if (images_.empty())
       throw InputError(path + ": the folder holds no images (.png, .jpg, .jpeg, .bmp, .tif, .webp)");
-    cv::Mat first = cv::imread(images_[0], cv::IMREAD_COLOR);
-    if (first.empty()) throw InputError(images_[0] + ": cannot decode the image (frame 0)");
-    width_ = first.cols;
-    height_ = first.rows;
-    frames_ = int64_t(images_.size());
+    // The size comes from the first image that decodes (the first may be a skipped one).
+    std::string why;
+    for (size_t i = 0; i < images_.size() && width_ == 0; ++i) {
+      cv::Mat img = read_image(images_[i], why);
+      if (!img.empty()) width_ = img.cols, height_ = img.rows;
+      else if (!skip_bad_)
+        throw InputError(images_[i] + ": " + why + " (frame " + std::to_string(i) + " of " + path +
+                         "; --skip-bad-images skips such frames)");
+    }
+    if (width_ == 0) throw InputError(path + ": no image of the folder decodes (" + why + ")");
+    frames_ = declared_ = int64_t(images_.size());
     return;
   }
   {
@@ -96,6 +135,8 @@ VideoSource::VideoSource(const std::string& path) : path_(path) {
     height_ = int(cap_->get(cv::CAP_PROP_FRAME_HEIGHT));
     double fps = cap_->get(cv::CAP_PROP_FPS);
     if (fps > 0 && fps < 1000) fps_ = fps;
+    const double declared = cap_->get(cv::CAP_PROP_FRAME_COUNT);
+    if (declared > 0 && declared < 1e9) declared_ = int64_t(declared);
     while (cap_->grab()) ++frames_;
   }
   if (frames_ == 0 || width_ <= 0 || height_ <= 0)
@@ -104,6 +145,12 @@ VideoSource::VideoSource(const std::string& path) : path_(path) {
 }
 
 VideoSource::~VideoSource() = default;
+
+bool VideoSource::is_bad(int64_t frame) const {
+  for (const auto& [f, why] : bad_)
+    if (f == frame) return true;
+  return false;
+}
 
 void VideoSource::restart() {
   pos_ = 0;
@@ -122,10 +169,15 @@ bool VideoSource::next(cv::Mat& rgb) {
       throw InputError(path_ + ": frame " + std::to_string(pos_) + " of " +
                        std::to_string(frames_) + " cannot be decoded");
   } else {
-    bgr = cv::imread(images_[size_t(pos_)], cv::IMREAD_COLOR);
-    if (bgr.empty())
-      throw InputError(images_[size_t(pos_)] + ": cannot decode the image (frame " +
-                       std::to_string(pos_) + ")");
+    std::string why;
+    bgr = read_image(images_[size_t(pos_)], why);
+    if (bgr.empty()) {
+      if (!skip_bad_)
+        throw InputError(images_[size_t(pos_)] + ": " + why + " (frame " + std::to_string(pos_) + " of " +
+                         path_ + "; --skip-bad-images skips such frames and marks them invalid)");
+      if (bad_.empty() || bad_.back().first < pos_) bad_.emplace_back(pos_, images_[size_t(pos_)] + ": " + why);
+      bgr = cv::Mat::zeros(height_, width_, CV_8UC3);
+    }
   }
   if (bgr.cols != width_ || bgr.rows != height_)
     throw InputError(path_ + ": frame " + std::to_string(pos_) + " is " + std::to_string(bgr.cols) +

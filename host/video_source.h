@@ -5,6 +5,7 @@
 
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace cv { class VideoCapture; }
@@ -15,7 +16,10 @@ class VideoSource {
  public:
   // Opens the video or folder and counts its frames (a video is read through once, since
   // container frame counts are often wrong). Errors name the path and what was found.
-  explicit VideoSource(const std::string& path);
+  // skip_bad_images: in an image folder, an image that does not decode (or a JPEG cut short)
+  // becomes a black frame listed in bad_frames() instead of an error; its frame is marked
+  // invalid in the outputs. Video files are never skipped: their frames decode in sequence.
+  explicit VideoSource(const std::string& path, bool skip_bad_images = false);
   ~VideoSource();
 
   int64_t frames() const { return frames_; }
@@ -23,6 +27,12 @@ class VideoSource {
   int height() const { return height_; }
   double fps() const { return fps_; }
   const std::string& path() const { return path_; }
+  // The frame count the container declares (0: unknown), against frames(), the count that
+  // decodes: a declared count above frames() means the file is damaged or cut short.
+  int64_t declared_frames() const { return declared_; }
+  // Frames of an image folder that were skipped (skip_bad_images), with why, in frame order.
+  const std::vector<std::pair<int64_t, std::string>>& bad_frames() const { return bad_; }
+  bool is_bad(int64_t frame) const;
 
   // Rewinds to the first frame.
   void restart();
@@ -36,7 +46,9 @@ class VideoSource {
   std::string path_;
   std::vector<std::string> images_;  // folder mode
   std::unique_ptr<cv::VideoCapture> cap_;
-  int64_t frames_ = 0, pos_ = 0;
+  int64_t frames_ = 0, pos_ = 0, declared_ = 0;
+  bool skip_bad_ = false;
+  std::vector<std::pair<int64_t, std::string>> bad_;
   int width_ = 0, height_ = 0;
   double fps_ = 30;
 };

@@ -110,7 +110,7 @@ TEST(BatchManifest, ErrorsNameTheLineAndField) {
   EXPECT_NE(text("a.mp4 a.json n 1 2 3\n").find("m.txt:1: fx 'n' is not a number"), std::string::npos);  // 6 fields: no name
   EXPECT_NE(text("a.mp4 a.json 1 2 3\n").find("found 5"), std::string::npos);
   EXPECT_NE(text("a.mp4 a.json n 1e3 x 3 4\n").find("m.txt:1: fy 'x' is not a number"), std::string::npos);
-  EXPECT_NE(text("a.mp4 a.json -5 5 3 4\n").find("fx must be > 0"), std::string::npos);
+  EXPECT_NE(text("a.mp4 a.json -5 5 3 4\n").find("fx -5: expected a finite focal length > 0"), std::string::npos);
   EXPECT_NE(text("\"a.mp4 a.json\n").find("m.txt:1: a quoted field has no closing"), std::string::npos);
   EXPECT_NE(text("a.mp4 a.json n\nb.mp4 b.json n\n").find("m.txt:2: name 'n' is already used at m.txt:1"),
             std::string::npos);

@@ -123,7 +123,7 @@ TEST_F(BoxesFileTest, JsonErrors) {
   expect_error("syntax.json", "{\"tracks\": [\n  {\"id\": \"a\", ]\n}", {"malformed JSON", "line 2, column"});
   expect_error("truncated.json", "{\"tracks\": [{\"id\": \"a\"", {"malformed JSON", "line 1"});
   expect_error("notobj.json", "[1, 2]", {"expected a JSON object"});
-  expect_error("notracks.json", "{\"boxes\": []}", {"tracks: missing"});
+  expect_error("notracks.json", "{}", {"tracks: missing"});
   expect_error("tracksnotarray.json", "{\"tracks\": 3}", {"tracks: expected an array"});
   expect_error("noid.json", R"({"tracks": [{"side": "left", "boxes": []}]})", {"tracks[0].id: missing"});
   expect_error("badid.json", R"({"tracks": [{"id": "../x", "side": "left", "boxes": []}]})",
@@ -151,6 +151,22 @@ TEST_F(BoxesFileTest, JsonErrors) {
                {"intrinsics.fx", "positive"});
   expect_error("intrnan.json", R"({"tracks": [], "intrinsics": {"fx": 3, "cx": "a", "cy": 2}})",
                {"intrinsics.cx", "expected a number"});
+}
+
+// A misspelt key used to be ignored, its value replaced by the default (issue 15: "intrinsic"
+// ran with the default focal length): every level refuses unknown keys, naming the nearest.
+TEST_F(BoxesFileTest, UnknownKeysAreRefusedWithTheNearestKnownOne) {
+  expect_error("top.json", R"({"tracks": [], "intrinsic": {"fx": 3, "cx": 1, "cy": 2}})",
+               {"unknown key \"intrinsic\"", "did you mean \"intrinsics\""});
+  expect_error("top2.json", R"({"trakcs": []})", {"unknown key \"trakcs\"", "did you mean \"tracks\""});
+  expect_error("track.json", R"({"tracks": [{"id": "a", "side": "left", "boxes": [], "sied": "x"}]})",
+               {"tracks[0]", "unknown key \"sied\"", "did you mean \"side\""});
+  expect_error("intr.json", R"({"tracks": [], "intrinsics": {"fx": 3, "cx": 1, "cy": 2, "fz": 4}})",
+               {"intrinsics", "unknown key \"fz\"", "did you mean \"fx\""});
+  // Far from every known key: listed, with no guess.
+  expect_error("far.json", R"({"tracks": [], "zzzzzzzz": 1})", {"unknown key \"zzzzzzzz\"", "known: tracks, intrinsics"});
+  expect_error("intrfy.json", R"({"tracks": [], "intrinsics": {"fx": 3, "fy": 0, "cx": 1, "cy": 2}})",
+               {"intrinsics.fy", "positive"});
 }
 
 TEST_F(BoxesFileTest, JsonAgainstVideo) {

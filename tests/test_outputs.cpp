@@ -653,3 +653,72 @@ TEST(Outputs, SideViewShowsTheTrajectory) {
 }
 
 }  // namespace
+
+// Issue 15: frames whose box was filled in are flagged in the files and drawn differently.
+TEST(Outputs, InterpolatedFramesAreFlaggedAndDrawnGrey) {
+  TempDir dir;
+  TrackResult tr = right_track();
+  tr.interpolated.assign(size_t(tr.frames), 0);
+  const int t = 2;
+  tr.interpolated[t] = 1;
+  haptic::write_track_npz(dir.file("right.npz"), tr);
+  const haptic::ArrayMap a = haptic::read_npz(dir.file("right.npz"));
+  ASSERT_TRUE(a.count("interpolated"));
+  EXPECT_EQ(a.at("interpolated").dtype, haptic::DType::Bool);
+  const std::vector<float> flags = a.at("interpolated").to_f32();
+  for (int f = 0; f < tr.frames; ++f) EXPECT_EQ(flags[size_t(f)], f == t ? 1.f : 0.f) << f;
+  haptic::write_track_json(dir.file("right.json"), tr);
+  const nlohmann::json j = nlohmann::json::parse(std::ifstream(dir.file("right.json")));
+  EXPECT_TRUE(j["frames"][t]["interpolated"].get<bool>());
+  EXPECT_FALSE(j["frames"][t + 1]["interpolated"].get<bool>());
+
+  // The same mesh drawn as observed and as interpolated: the hand's pixels differ, and the
+  // interpolated colour is nearer grey (its channels closer together).
+  TrackResult observed = tr;
+  observed.interpolated[t] = 0;
+  cv::Mat a_img = background(t), b_img = a_img.clone();
+  haptic::draw_overlay_frame(a_img, {observed}, t);
+  haptic::draw_overlay_frame(b_img, {tr}, t);
+  const float* k = &tr.keypoints_2d[size_t(t) * tr.K * 2];
+  const int u = int(std::lround(0.5f * (k[0] + k[9 * 2]))), v = int(std::lround(0.5f * (k[1] + k[9 * 2 + 1])));
+  const cv::Vec3b pa = a_img.at<cv::Vec3b>(v, u), pb = b_img.at<cv::Vec3b>(v, u);
+  EXPECT_GT(cv::norm(cv::Vec3d(pa) - cv::Vec3d(pb)), 10.0);
+  const auto spread = [](cv::Vec3b p) { return std::max({p[0], p[1], p[2]}) - std::min({p[0], p[1], p[2]}); };
+  EXPECT_LT(spread(pb), spread(pa));
+}
+
+TEST(Outputs, OverlaySizeBoundsTheLongSide) {
+  EXPECT_EQ(haptic::overlay_size(3840, 2160, 1280), cv::Size(1280, 720));
+  EXPECT_EQ(haptic::overlay_size(2160, 3840, 1280), cv::Size(720, 1280));
+  EXPECT_EQ(haptic::overlay_size(640, 480, 1280), cv::Size(640, 480));  // never enlarged
+  EXPECT_EQ(haptic::overlay_size(3840, 2160, 0), cv::Size(3840, 2160));
+  EXPECT_EQ(haptic::overlay_size(4000, 3, 1280), cv::Size(1280, 2));
+}
+
+// Drawing on the scaled frame with the scaled projection puts the hand where drawing at full
+// size and then scaling does: the two masks of covered pixels agree up to their edges. Bound:
+// edge pixels differ by the two rasterisations' half-pixel offsets, a band of about one pixel
+// around the hand, far below 1.5 % of the frame (the hand covers 2 to 50 %, see above).
+TEST(Outputs, BoundedOverlayMatchesTheFullSizeOne) {
+  const std::vector<TrackResult> tracks = {right_track(), left_track()};
+  const int t = 3;
+  cv::Mat full = background(t), plain = full.clone();
+  haptic::draw_overlay_frame(full, tracks, t);
+  cv::Mat full_small, plain_small;
+  cv::resize(full, full_small, {kW / 2, kH / 2}, 0, 0, cv::INTER_AREA);
+  cv::resize(plain, plain_small, {kW / 2, kH / 2}, 0, 0, cv::INTER_AREA);
+  cv::Mat drawn = plain_small.clone();
+  haptic::Rasterizer r(drawn.cols, drawn.rows);
+  std::vector<haptic::OverlayHand> hands = haptic::overlay_hands(tracks, t);
+  haptic::draw_hands(r, drawn, hands, {kW, kH});
+  cv::Mat d1, d2, m1, m2, x;
+  cv::absdiff(full_small, plain_small, d1);
+  cv::absdiff(drawn, plain_small, d2);
+  cv::cvtColor(d1, d1, cv::COLOR_BGR2GRAY);
+  cv::cvtColor(d2, d2, cv::COLOR_BGR2GRAY);
+  cv::threshold(d1, m1, 20, 255, cv::THRESH_BINARY);
+  cv::threshold(d2, m2, 20, 255, cv::THRESH_BINARY);
+  cv::bitwise_xor(m1, m2, x);
+  EXPECT_GT(cv::countNonZero(m2), 0.02 * m2.total());
+  EXPECT_LT(cv::countNonZero(x), 0.015 * x.total());
+}

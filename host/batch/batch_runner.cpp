@@ -88,6 +88,8 @@ nlohmann::json video_fingerprint(const ManifestEntry& e, const BatchOptions& o) 
   f["box_smoothing"] = r.smoothing == BoxSmoothing::Official ? "official" : "none";
   f["box_scale"] = r.box_scale;
   f["window"] = r.window;
+  f["video_size"] = r.video_size;
+  f["skip_bad_images"] = r.skip_bad_images;
   f["intrinsics"] = {opt(r.intrinsics.fx), opt(r.intrinsics.fy), opt(r.intrinsics.cx), opt(r.intrinsics.cy)};
   f["videos"] = r.videos;
   return f;
@@ -156,7 +158,7 @@ BatchResult run_batch(const std::vector<ManifestEntry>& entries, const BatchOpti
       StageTimes t;
       try {
         auto t0 = Clock::now();
-        VideoSource video(job.opts.video);  // counts the frames by decoding the video
+        VideoSource video(job.opts.video, job.opts.skip_bad_images);  // counts the frames by decoding it
         t.decode += since(t0);
         t0 = Clock::now();
         job.plan = plan_video(job.opts, cfg, video);
@@ -165,6 +167,7 @@ BatchResult run_batch(const std::vector<ManifestEntry>& entries, const BatchOpti
         job.windows_left = job.plan.windows.size();
         progress.planned(job.plan.frames);
         for (const auto& w : job.plan.skipped) progress.note(job.entry.name + ": warning: " + w);
+        for (const auto& w : job.plan.warnings) progress.note(job.entry.name + ": warning: " + w);
         WindowProducer producer(job.plan, video, job.opts.video);
         for (size_t w = 0; w < producer.windows(); ++w) {
           std::vector<ClipTensors> clips = producer.produce(w, t);
@@ -173,6 +176,10 @@ BatchResult run_batch(const std::vector<ManifestEntry>& entries, const BatchOpti
           if (w + 1 == producer.windows()) {
             job.times.decode = t.decode;
             job.times.preprocess = t.preprocess;
+            for (const auto& [f, why] : video.bad_frames()) {
+              job.plan.bad_frames.push_back(f);
+              job.plan.skipped.push_back("frame " + std::to_string(f) + " skipped: " + why);
+            }
           }
           if (!windows.push(WindowItem{pending[i], w, std::move(clips)})) {
             stopping = true;  // the device failed: the batch ends
@@ -201,6 +208,7 @@ BatchResult run_batch(const std::vector<ManifestEntry>& entries, const BatchOpti
         r.tracks = assemble_tracks(job.plan, job.outs, job.opts.uplift, mano, cfg);
         r.skipped = job.plan.skipped;
         r.frames = job.plan.frames;
+        r.T = job.plan.T;
         r.fps = job.plan.fps;
         r.times = job.times;
         r.times.uplift = since(t0);

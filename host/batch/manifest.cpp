@@ -1,5 +1,7 @@
 #include "host/batch/manifest.h"
 
+#include "host/nearest_name.h"
+
 #include "model/io/array.h"
 
 #include <nlohmann/json.hpp>
@@ -69,10 +71,7 @@ float parse_number(const std::string& s, const std::string& where, const char* f
   return v;
 }
 
-void check_focal(const IntrinsicsFlags& k, const std::string& where) {
-  if (k.fx && *k.fx <= 0) throw InputError(where + ": fx must be > 0 pixels");
-  if (k.fy && *k.fy <= 0) throw InputError(where + ": fy must be > 0 pixels");
-}
+void check_focal(const IntrinsicsFlags& k, const std::string& where) { check_intrinsics_flags(k, where + ": "); }
 
 std::vector<ManifestEntry> parse_text(const std::string& text, const std::string& path,
                                       const std::string& base_dir) {
@@ -134,7 +133,7 @@ std::vector<ManifestEntry> parse_json(const std::string& text, const std::string
     if (!o.is_object()) throw InputError(where + ": expected an object {\"video\", \"boxes\", ...}");
     for (const auto& [key, v] : o.items())
       if (key != "video" && key != "boxes" && key != "name" && key != "intrinsics")
-        throw InputError(where + ": unknown field \"" + key + "\" (video, boxes, name, intrinsics)");
+        throw InputError(where + ": " + unknown_name_message("field", key, {"video", "boxes", "name", "intrinsics"}));
     ManifestEntry e;
     e.where = where;
     e.video = resolve(json_string(o, "video", where, true), base_dir);
@@ -147,7 +146,7 @@ std::vector<ManifestEntry> parse_json(const std::string& text, const std::string
       for (const auto& [key, v] : it->items()) {
         int k = 0;
         while (k < 4 && key != names[k]) ++k;
-        if (k == 4) throw InputError(where + ".intrinsics: unknown field \"" + key + "\" (fx, fy, cx, cy)");
+        if (k == 4) throw InputError(where + ".intrinsics: " + unknown_name_message("field", key, {"fx", "fy", "cx", "cy"}));
         if (!v.is_number()) throw InputError(where + ".intrinsics." + key + ": expected a number");
         *slot[k] = v.get<float>();
       }

@@ -123,12 +123,15 @@ cv::Mat render_side_frame(const TrackResult& tr, const SideViewCamera& cam, int 
 }
 
 void write_side_video(const std::string& path, const TrackResult& tr, int width, int height,
-                      float fps, int track_index) {
+                      float fps, int track_index, const std::function<void(int)>& on_frame) {
   check_track_result(tr, path);
   if (tr.frames <= 0) throw InputError(path + ": track '" + tr.id + "' has no frames");
   Mp4Writer writer(path, {width, height}, fps);
   const SideViewCamera cam = SideViewCamera::fit(tr, width, height);
-  for (int t = 0; t < tr.frames; ++t) writer.write(render_side_frame(tr, cam, t, width, height, track_index));
+  for (int t = 0; t < tr.frames; ++t) {
+    writer.write(render_side_frame(tr, cam, t, width, height, track_index));
+    if (on_frame) on_frame(t);
+  }
   writer.finish();
 }
 

@@ -11,6 +11,7 @@
 
 #include <opencv2/core.hpp>
 
+#include <functional>
 #include <string>
 
 namespace haptic {
@@ -35,7 +36,9 @@ cv::Mat render_side_frame(const TrackResult& tr, const SideViewCamera& cam, int 
 
 // Writes all tr.frames frames. Throws InputError naming `path` on a bad size or fps or a file
 // that cannot be written; nothing is left behind then.
+// `on_frame` (optional) is called after each frame is encoded (progress).
 void write_side_video(const std::string& path, const TrackResult& tr, int width, int height,
-                      float fps, int track_index = 0);
+                      float fps, int track_index = 0,
+                      const std::function<void(int)>& on_frame = nullptr);
 
 }  // namespace haptic

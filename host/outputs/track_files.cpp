@@ -50,6 +50,7 @@ void check_track_result(const TrackResult& t, const std::string& where) {
                                 ", K " + std::to_string(t.K) + " (expected V, K > 0)");
   const size_t T = static_cast<size_t>(t.frames), V = t.V, K = t.K;
   expect_size(where, "valid", t.valid.size(), T);
+  if (!t.interpolated.empty()) expect_size(where, "interpolated", t.interpolated.size(), T);
   expect_size(where, "boxes", t.boxes.size(), T * 4);
   expect_size(where, "global_orient", t.global_orient.size(), T * 9);
   expect_size(where, "hand_pose", t.hand_pose.size(), T * 15 * 9);
@@ -75,6 +76,11 @@ void write_track_npz(const std::string& path, const TrackResult& t) {
   const int64_t T = t.frames, V = t.V, K = t.K, F = static_cast<int64_t>(t.faces.size() / 3);
   ArrayMap a;
   a["valid"] = Array::boolean({T}, std::vector<bool>(t.valid.begin(), t.valid.end()));
+  // 1 where the frame had no box and its box was filled in (gap rule, host/track_boxes.h): the
+  // result there is the network's guess on an interpolated crop, not an observed hand.
+  std::vector<bool> interp(size_t(T), false);
+  for (size_t i = 0; i < t.interpolated.size(); ++i) interp[i] = t.interpolated[i] != 0;
+  a["interpolated"] = Array::boolean({T}, interp);
   a["boxes"] = Array::f32({T, 4}, t.boxes);
   a["global_orient"] = Array::f32({T, 3, 3}, t.global_orient);
   a["hand_pose"] = Array::f32({T, 15, 3, 3}, t.hand_pose);
@@ -108,6 +114,7 @@ nlohmann::ordered_json track_json(const TrackResult& t, bool include_vertices) {
     json fr;
     fr["index"] = i;
     fr["valid"] = t.valid[i] != 0;
+    fr["interpolated"] = !t.interpolated.empty() && t.interpolated[i] != 0;
     fr["box"] = vec(&t.boxes[i * 4], 4);
     const bool v = t.valid[i] != 0;
     fr["transl"] = v ? vec(&t.transl[i * 3], 3) : json(nullptr);

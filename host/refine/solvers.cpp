@@ -13,6 +13,19 @@ double since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
+// Ceres' hook after each iteration, for progress.
+class ProgressCallback : public ceres::IterationCallback {
+ public:
+  explicit ProgressCallback(const SolveOptions& o) : o_(o) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
+    if (o_.on_iteration && s.iteration > 0) o_.on_iteration(s.iteration, o_.iterations);
+    return ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  const SolveOptions& o_;
+};
+
 void solve_ceres(TrackObjective& obj, const SolveOptions& o, SolveReport& r) {
   ceres::Solver::Options so;
   so.minimizer_type = ceres::TRUST_REGION;
@@ -34,6 +47,8 @@ void solve_ceres(TrackObjective& obj, const SolveOptions& o, SolveReport& r) {
   so.num_threads = o.threads;
   so.logging_type = o.verbose ? ceres::PER_MINIMIZER_ITERATION : ceres::SILENT;
   so.minimizer_progress_to_stdout = o.verbose;
+  ProgressCallback progress(o);
+  if (o.on_iteration) so.callbacks.push_back(&progress);
   ceres::Solver::Summary sum;
   const auto t0 = std::chrono::steady_clock::now();
   ceres::Solve(so, &obj.problem(), &sum);
@@ -77,6 +92,7 @@ void solve_adamw(TrackObjective& obj, const SolveOptions& o, SolveReport& r) {
       v[size_t(i)] = b2 * v[size_t(i)] + (1 - b2) * g[size_t(i)] * g[size_t(i)];
       x -= o.lr * (m[size_t(i)] / c1) / (std::sqrt(v[size_t(i)] / c2) + eps);
     }
+    if (o.on_iteration) o.on_iteration(it + 1, o.iterations);
   }
   r.seconds = since(t0);
   r.iterations = it;

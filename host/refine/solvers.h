@@ -4,6 +4,7 @@
 // from the same automatic derivatives (Problem::Evaluate through the same cost functions).
 #include "host/refine/refine_objective.h"
 
+#include <functional>
 #include <string>
 
 namespace haptic::refine {
@@ -17,6 +18,8 @@ struct SolveOptions {
   double weight_decay = 0.01;  // AdamW (PyTorch's default), on the offsets from the prediction
   int threads = 1;
   bool verbose = false;  // Ceres' per-iteration log / AdamW's loss every 100 steps, on stdout
+  // Called after each iteration with the number done and the most there will be (progress).
+  std::function<void(int done, int most)> on_iteration;
 };
 
 struct SolveReport {

@@ -1,12 +1,16 @@
 """Faults of issue 8, end to end through the haptic program:
-  1. no Vulkan driver (the loader pointed at no ICD): one clear error naming --backend cpu, exit 1;
-     the same command with --backend cpu works;
+  1. no Vulkan driver (the loader pointed at no ICD): `--backend vulkan` is one clear error naming
+     --backend cpu, exit 1; the default `--backend auto` falls back to the CPU path and says so;
   2. a video that ends early or has an undecodable frame: it is read up to the first frame that
-     does not decode, and the boxes check refuses a video shorter than its boxes; a file that
-     does not open, or an image of a folder that does not decode, is an InputError naming it;
-     always exit 1 and no outputs;
+     does not decode, and a video that stops before the frames its container declares is refused
+     naming the video and the frame (issue 15: not blamed on the boxes); a file that does not
+     open, or an image of a folder that does not decode, is an InputError naming it; always
+     exit 1 and no outputs;
   3. SIGTERM / SIGINT during `haptic demo`: exit 128 + signal, no temporary left behind and every
-     file present complete (npz loads, json parses, mp4 decodes, glb length matches)."""
+     file present complete (npz loads, json parses, mp4 decodes, glb length matches). The signal
+     is sent only once the process has its handlers (SigCgt in /proc/PID/status), then after a
+     fraction of a full run: on a loaded machine the start-up alone can take over 0.5 s, and a
+     signal before the handlers exist kills the process the default way (issue 15)."""
 import glob
 import json
 import os
@@ -64,7 +68,8 @@ print(f"demo: {demo_seconds:.1f} s; video {video}")
 nodrv = dict(os.environ, VK_ICD_FILENAMES="/nonexistent/icd.json", VK_DRIVER_FILES="/nonexistent/icd.json")
 for args in (["run", "--video", video, "--boxes", boxes, "--weights", weights, "--out", os.path.join(work, "nodrv"),
               "--backend", "vulkan", "-q"],
-             ["demo", "--frames", "4", "--no-videos", "--out", os.path.join(work, "nodrv_demo"), "-q"],
+             ["demo", "--frames", "4", "--no-videos", "--out", os.path.join(work, "nodrv_demo"), "-q",
+              "--backend", "vulkan"],
              ["devices"]):
     p = haptic(*args, env=nodrv)
     errs = errors(p.stderr)
@@ -73,6 +78,10 @@ for args in (["run", "--video", video, "--boxes", boxes, "--weights", weights, "
           f"(rc {p.returncode}: {errs[:2]})")
 check(not os.path.exists(os.path.join(work, "nodrv")) or not glob.glob(os.path.join(work, "nodrv", "*.npz")),
       "no driver: no outputs written")
+p = haptic("demo", "--frames", "4", "--no-videos", "--out", os.path.join(work, "nodrv_auto"), env=nodrv)
+check(p.returncode == 0 and "haptic: backend cpu (auto: no usable Vulkan" in p.stderr,
+      f"no driver: the default --backend auto runs on the CPU path and says why (rc {p.returncode}: "
+      f"{[l for l in p.stderr.splitlines() if 'backend' in l][:1]} {errors(p.stderr)[:1]})")
 p = haptic("run", "--video", video, "--boxes", boxes, "--weights", weights, "--out", os.path.join(work, "nodrv_cpu"),
            "--backend", "cpu", "--no-videos", "-q", env=nodrv)
 check(p.returncode == 0, f"no driver: the same run with --backend cpu succeeds (rc {p.returncode} {errors(p.stderr)[:1]})")
@@ -131,9 +140,10 @@ check(p.returncode == 0, f"the intact AVI runs (rc {p.returncode} {errors(p.stde
 # The documented behaviour: a video is read up to its first frame that does not decode, and
 # one shorter than its boxes is refused by the boxes check; a file that does not open, or an
 # image of a folder that does not decode, is refused naming it.
-shorter = ["has 12 entries but the video has", "demo_boxes.json"]
-for path, name, mention in ((cut_avi, "cut_avi", shorter), (cut_mp4, "cut_mp4", ["cut.mp4", "cannot open"]),
-                            (bad_avi, "garbled_avi", shorter), (folder, "corrupt_png", ["0005.png", "frame 5"])):
+stopped = ["decoding stopped at frame", "frames its container declares", "demo_boxes.json"]
+for path, name, mention in ((cut_avi, "cut_avi", stopped + ["cut.avi"]), (cut_mp4, "cut_mp4", ["cut.mp4", "cannot open"]),
+                            (bad_avi, "garbled_avi", stopped + ["garbled.avi"]),
+                            (folder, "corrupt_png", ["0005.png", "frame 5"])):
     p, written = run_on(path, name)
     errs = errors(p.stderr)
     first = errs[0] if errs else p.stderr.strip()[:200]
@@ -173,6 +183,21 @@ def complete(path):
     return None
 
 
+def wait_for_handlers(proc, sig, limit=60.0):
+    """Seconds until `proc` catches `sig` (its SigCgt mask has the bit), or until it ended."""
+    t0 = time.time()
+    while time.time() - t0 < limit and proc.poll() is None:
+        try:
+            with open(f"/proc/{proc.pid}/status") as f:
+                caught = next(int(ln.split()[1], 16) for ln in f if ln.startswith("SigCgt:"))
+            if caught & (1 << (int(sig) - 1)):
+                break
+        except (OSError, StopIteration, ValueError):
+            pass
+        time.sleep(0.005)
+    return time.time() - t0
+
+
 full = os.path.join(work, "full")
 t0 = time.time()
 p = haptic("demo", "--frames", "24", "--backend", "cpu", "-q", "--out", full)
@@ -183,7 +208,8 @@ for frac, sig in ((0.15, signal.SIGTERM), (0.4, signal.SIGINT), (0.65, signal.SI
     out = os.path.join(work, f"sig_{int(frac * 100)}")
     proc = subprocess.Popen([BIN, "demo", "--frames", "24", "--backend", "cpu", "-q", "--out", out],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    time.sleep(max(0.5, frac * full_seconds))
+    waited = wait_for_handlers(proc, sig)
+    time.sleep(frac * full_seconds)
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=120)
     files = [f for f in glob.glob(os.path.join(out, "**", "*"), recursive=True) + glob.glob(os.path.join(out, "**", ".*"), recursive=True)
@@ -193,7 +219,7 @@ for frac, sig in ((0.15, signal.SIGTERM), (0.4, signal.SIGINT), (0.65, signal.SI
     broken = [(os.path.relpath(f, out), why) for f, why in broken if why]
     finished = proc.returncode == 0
     check((proc.returncode == 128 + sig or finished) and not temps and not broken,
-          f"{signal.Signals(sig).name} at {frac * full_seconds:.1f} s: rc {proc.returncode}"
+          f"{signal.Signals(sig).name} at {waited:.2f} + {frac * full_seconds:.1f} s: rc {proc.returncode}"
           f"{' (had finished)' if finished else ''}, {len(files)} files complete, temporaries {temps}, broken {broken}")
 
 shutil.rmtree(work, ignore_errors=True)

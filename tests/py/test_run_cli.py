@@ -103,6 +103,290 @@ def expect_refused(name, args, tmp, needle):
     check(not files, f"refused {name}: no outputs ({files})")
 
 
+def one_error(r, needle, code=None):
+    """The run failed with exactly one `haptic: error:` line that contains `needle`."""
+    lines = [l for l in r.stderr.splitlines() if l.strip()]
+    errs = [l for l in lines if l.startswith("haptic: error:")]
+    ok = r.returncode != 0 and len(errs) == 1 and needle in errs[0] and (code is None or r.returncode == code)
+    return ok, f"exit {r.returncode}: {' | '.join(lines)[:400]}"
+
+
+def issue15(haptic, tmp, video, boxes, weights, bj):
+    """The program as a new user meets it (issue 15): defaults, messages, outputs."""
+    common = ["--video", video, "--boxes", boxes, "--weights", weights]
+    fast = ["--box-smoothing", "none", "--no-videos"]
+
+    def out_dir(name):
+        return os.path.join(tmp, "i15_" + name)
+
+    def write(name, data=None, text=None):
+        p = os.path.join(tmp, name)
+        with open(p, "w") as f:
+            f.write(text if text is not None else json.dumps(data))
+        return p
+
+    # 1. --backend auto is the default: on a machine whose only Vulkan device is lavapipe it
+    # picks the CPU path and says why; --help states every default.
+    out = out_dir("auto")
+    r = run([haptic, "run"] + common + fast + ["--out", out])
+    s = json.load(open(os.path.join(out, "summary.json"))) if r.returncode == 0 else {}
+    note = [l for l in r.stderr.splitlines() if l.startswith("haptic: backend ")]
+    check(r.returncode == 0 and len(note) == 1 and "auto:" in note[0],
+          f"run without --backend: the choice and why on stderr ({note} rc {r.returncode} {r.stderr[-200:]})")
+    devs = run([haptic, "devices"]).stdout
+    only_cpu = "(cpu)" in devs and not any(t in devs for t in ("(discrete)", "(integrated)", "(virtual)"))
+    if only_cpu:
+        check(s.get("backend") == "cpu" and "CPU device" in s.get("backend_choice", ""),
+              f"only CPU Vulkan devices: auto chose the CPU path ({s.get('backend')}, {s.get('backend_choice')})")
+    h = run([haptic, "run", "--help"]).stdout
+    for opt in ("--backend", "--window", "--video-size", "--box-scale", "--box-smoothing", "--uplift", "--fx",
+                "--cx", "--mano", "--device", "--no-videos", "--force", "--skip-bad-images"):
+        line = " ".join(l for l in h.splitlines() if l.strip().startswith(opt))
+        check("default" in line, f"run --help states the default of {opt}: {line.strip()[:160]}")
+    check("at least half" in h and "interpolat" in h, "run --help states the gap rule")
+    for cmd in ("batch", "demo", "forward", "mano"):
+        hc = run([haptic, cmd, "--help"]).stdout
+        line = " ".join(l for l in hc.splitlines() if l.strip().startswith("--backend"))
+        check("auto (default" in line, f"{cmd} --help: --backend auto is the default: {line.strip()[:120]}")
+
+    # 3. An unwritable --out is refused before anything is decoded (the video here does not even
+    # exist, and the error is about --out), with the system's reason.
+    missing_video = os.path.join(tmp, "no_such_video.mp4")
+    a_file = write("i15_a_file", text="x")
+    for name, o, needle in (("existing file", a_file, "exists and is not a folder"),
+                            ("under /proc", "/proc/haptic_x/out", "/proc"),
+                            ("empty", "", "empty path")):
+        r = run([haptic, "run", "--video", missing_video, "--boxes", boxes, "--weights", weights, "--out", o] + fast)
+        ok, why = one_error(r, needle)
+        check(ok and "--out" in r.stderr and "no_such_video" not in r.stderr, f"unwritable --out ({name}) first: {why}")
+    r = run([haptic, "run"] + common + fast + ["--out", "/proc/haptic_x/out", "-q"])
+    check("(" in r.stderr and ("No such file" in r.stderr or "denied" in r.stderr or "not permitted" in r.stderr),
+          f"--out under /proc: the errno text: {r.stderr.strip()[:200]}")
+
+    # 4. Bad intrinsics on the command line.
+    for flag, v in (("--fx", "0"), ("--fx", "nan"), ("--fx", "-100"), ("--fy", "inf"), ("--cx", "nan"), ("--cy", "inf")):
+        r = run([haptic, "run"] + common + fast + ["--out", out_dir("bad_k"), flag, v])
+        ok, why = one_error(r, flag, 2)
+        check(ok and not os.path.exists(out_dir("bad_k")), f"{flag} {v} refused (exit 2): {why}")
+
+    # 5. Unknown keys in the boxes JSON at every level, with the nearest known one.
+    typo = json.loads(json.dumps(bj))
+    typo["intrinsic"] = typo.pop("intrinsics")
+    t2 = json.loads(json.dumps(bj))
+    t2["tracks"][0]["boxs"] = t2["tracks"][0].pop("boxes")
+    t3 = json.loads(json.dumps(bj))
+    t3["intrinsics"]["fz"] = 5
+    for name, data, key, near in (("top", typo, "intrinsic", "intrinsics"), ("track", t2, "boxs", "boxes"),
+                                  ("intrinsics", t3, "fz", "fx")):
+        r = run([haptic, "run", "--video", video, "--boxes", write(f"i15_keys_{name}.json", data),
+                 "--weights", weights, "--out", out_dir("keys")] + fast)
+        ok, why = one_error(r, f'"{key}"')
+        check(ok and f'"{near}"' in r.stderr, f"unknown key at {name} level named with '{near}': {why}")
+
+    # 6. A video cut short (AVI whose header declares its frames) is told apart from a boxes
+    # file that is too long.
+    if cv2 is not None:
+        frames = []
+        cap = cv2.VideoCapture(video)
+        while True:
+            ok, f = cap.read()
+            if not ok:
+                break
+            frames.append(f)
+        avi = os.path.join(tmp, "i15.avi")
+        wr = cv2.VideoWriter(avi, cv2.VideoWriter_fourcc(*"MJPG"), 12, (frames[0].shape[1], frames[0].shape[0]))
+        for f in frames:
+            wr.write(f)
+        wr.release()
+        data = open(avi, "rb").read()
+        cut = os.path.join(tmp, "i15_cut.avi")
+        open(cut, "wb").write(data[:len(data) // 2])
+        r = run([haptic, "run", "--video", cut, "--boxes", boxes, "--weights", weights, "--out", out_dir("cut")] + fast)
+        ok, why = one_error(r, "i15_cut.avi")
+        check(ok and "decoding stopped at frame" in r.stderr and "declares" in r.stderr,
+              f"a cut video is named with the frame where decoding stopped: {why}")
+        longer = json.loads(json.dumps(bj))
+        for t in longer["tracks"]:
+            t["boxes"] = t["boxes"] + t["boxes"][-2:]
+        r = run([haptic, "run", "--video", avi, "--boxes", write("i15_long.json", longer), "--weights", weights,
+                 "--out", out_dir("long")] + fast)
+        ok, why = one_error(r, "i15_long.json")
+        check(ok and "decoding stopped" not in r.stderr, f"a boxes file too long is blamed on the boxes: {why}")
+
+        # 9. A truncated JPEG in an image folder: named, and stops; --skip-bad-images marks the
+        # frame invalid instead.
+        folder = os.path.join(tmp, "i15_jpegs")
+        os.makedirs(folder, exist_ok=True)
+        for i, f in enumerate(frames):
+            cv2.imwrite(os.path.join(folder, f"{i:04d}.jpg"), f)
+        bad = os.path.join(folder, "0003.jpg")
+        raw = open(bad, "rb").read()
+        open(bad, "wb").write(raw[: len(raw) * 2 // 3])
+        r = run([haptic, "run", "--video", folder, "--boxes", boxes, "--weights", weights, "--out", out_dir("jpg")] + fast)
+        ok, why = one_error(r, "0003.jpg")
+        check(ok and "cut short" in r.stderr and not os.path.exists(out_dir("jpg")),
+              f"a truncated JPEG is named and stops the run: {why}")
+        r = run([haptic, "run", "--video", folder, "--boxes", boxes, "--weights", weights, "--out", out_dir("jpg2"),
+                 "--skip-bad-images", "-q"] + fast)
+        check(r.returncode == 0, f"--skip-bad-images runs ({r.stderr.strip()[-200:]})")
+        if r.returncode == 0:
+            z = np.load(os.path.join(out_dir("jpg2"), bj["tracks"][0]["id"] + ".npz"))
+            check(not z["valid"][3] and z["valid"].sum() == len(frames) - 1,
+                  f"--skip-bad-images: only frame 3 invalid ({z['valid'].astype(int).tolist()})")
+
+    # 7. The run folder is one unit.
+    foreign = out_dir("foreign")
+    os.makedirs(foreign, exist_ok=True)
+    write(os.path.join("i15_foreign", "mine.txt"), text="user data")
+    r = run([haptic, "run"] + common + fast + ["--out", foreign])
+    ok, why = one_error(r, "--force")
+    check(ok and os.path.exists(os.path.join(foreign, "mine.txt")), f"a foreign non-empty --out is refused: {why}")
+    r = run([haptic, "run"] + common + fast + ["--out", foreign, "--force", "-q"])
+    check(r.returncode == 0 and not os.path.exists(os.path.join(foreign, "mine.txt")), "--force replaces it")
+    reuse = out_dir("reuse")
+    r = run([haptic, "run"] + common + fast + ["--out", reuse, "-q"])
+    ids = [t["id"] for t in bj["tracks"]]
+    check(r.returncode == 0 and all(os.path.exists(os.path.join(reuse, i + ".npz")) for i in ids), "first run: every track")
+    open(os.path.join(reuse, ".%s_side.tmp.1.2.mp4" % ids[-1]), "w").write("orphan")
+    stale = os.path.join(tmp, ".i15_reuse.partial.999999999")
+    os.makedirs(stale, exist_ok=True)
+    write(os.path.join(".i15_reuse.partial.999999999", "x.npz"), text="stale")
+    one = json.loads(json.dumps(bj))
+    one["tracks"] = one["tracks"][:1]
+    r = run([haptic, "run", "--video", video, "--boxes", write("i15_one.json", one), "--weights", weights,
+             "--out", reuse, "-q"] + fast)
+    left = sorted(os.listdir(reuse))
+    check(r.returncode == 0 and not any(f.startswith(ids[-1] + ".") for f in left) and
+          not any("tmp" in f for f in left), f"a rerun replaces the whole folder: {left}")
+    check(not os.path.exists(stale), "a dead run's staging folder is removed")
+    check(not [f for f in os.listdir(tmp) if f.startswith(".i15_reuse.partial.")], "no staging folder left")
+
+    # 8. --window.
+    for w, needle in (("1", "T >= 2"), ("0", "expected"), ("-3", "expected")):
+        r = run([haptic, "run"] + common + fast + ["--out", out_dir("w"), "--window", w])
+        ok, why = one_error(r, "--window")
+        check(ok and needle in r.stderr and "300" not in r.stderr, f"--window {w} refused: {why}")
+    r = run([haptic, "run"] + common + fast + ["--out", out_dir("w31"), "--window", "31"])
+    ok, why = one_error(r, "2..30")
+    check(ok, f"--window 31: the real range: {why}")
+    r = run([haptic, "run"] + common + fast + ["--out", out_dir("w1"), "--window", "1", "--uplift", "weak2full", "-q"])
+    check(r.returncode == 0 and json.load(open(os.path.join(out_dir("w1"), "summary.json")))["window"] == 1,
+          f"--window 1 with weak2full runs and summary.json records T = 1 ({r.stderr.strip()[-200:]})")
+    check(s.get("window") == 8, f"summary.json records the default T = 8 ({s.get('window')})")
+
+    # 10. Absolute paths in summary.json, also for a run started with relative ones.
+    rel = subprocess.run([haptic, "run", "--video", os.path.relpath(video, tmp), "--boxes", os.path.relpath(boxes, tmp),
+                          "--weights", os.path.relpath(weights, tmp), "--out", "i15_rel", "-q"] + fast,
+                         cwd=tmp, capture_output=True, text=True, timeout=600)
+    srel = json.load(open(os.path.join(tmp, "i15_rel", "summary.json"))) if rel.returncode == 0 else {}
+    paths = [srel.get("video", ""), srel.get("boxes", ""), srel.get("weights", {}).get("path", "")]
+    check(rel.returncode == 0 and all(os.path.isabs(p) and os.path.exists(p) for p in paths),
+          f"summary.json paths are absolute: {paths}")
+
+    # 11. Parser edges: one error style, exit 2, suggestions, plain ranges.
+    for args, needle in ((["runn"], "did you mean 'run'"), (["run", "--vidoe", video], "did you mean --video"),
+                         (["run"] + common + ["--out", out_dir("bs"), "--box-scale", "0"], "--box-scale"),
+                         (["run"] + common + ["--out", out_dir("bs"), "--backend", "gpu"], "--backend"),
+                         (["batch", "--jobz", "2", "--out", out_dir("b")], "did you mean --jobs"), ([], "command")):
+        r = run([haptic] + args)
+        ok, why = one_error(r, needle, 2)
+        check(ok and len(r.stderr) < 400, f"usage error {' '.join(args[:2])}: exit 2, one line: {why}")
+
+    # 12. Interpolated frames are flagged in the npz and json; the gap rule is documented.
+    gaps = json.loads(json.dumps(bj))
+    for f in (5, 6, 7):
+        gaps["tracks"][0]["boxes"][f] = None
+    out = out_dir("gaps")
+    r = run([haptic, "run", "--video", video, "--boxes", write("i15_gaps.json", gaps), "--weights", weights,
+             "--out", out, "-q"] + fast)
+    if r.returncode == 0:
+        tid = gaps["tracks"][0]["id"]
+        z = np.load(os.path.join(out, tid + ".npz"))
+        js = json.load(open(os.path.join(out, tid + ".json")))
+        want = [f in (5, 6, 7) for f in range(FRAMES)]
+        check("interpolated" in z and z["interpolated"].tolist() == want,
+              f"npz interpolated flags the filled frames ({z['interpolated'].astype(int).tolist() if 'interpolated' in z else None})")
+        check([fr["interpolated"] for fr in js["frames"]] == want, "json frames carry interpolated")
+    else:
+        check(False, f"run with gaps: {r.stderr[-300:]}")
+    readme = open(os.path.join(os.environ.get("HAPTIC_SOURCE", os.path.join(os.path.dirname(__file__), "..", "..")),
+                               "README.md")).read()
+    check("at least half" in readme and "interpolated" in readme, "README documents the gap rule")
+
+    # 13. Tiny boxes are warned about, with the size the network expects.
+    tiny = json.loads(json.dumps(bj))
+    b = tiny["tracks"][0]["boxes"][2]
+    tiny["tracks"][0]["boxes"][2] = [b[0], b[1], b[0] + 5, b[1] + 5]
+    r = run([haptic, "run", "--video", video, "--boxes", write("i15_tiny.json", tiny), "--weights", weights,
+             "--out", out_dir("tiny")] + fast)
+    warn = [l for l in r.stderr.splitlines() if "warning" in l and "32 px" in l]
+    check(r.returncode == 0 and len(warn) == 1 and "256" in warn[0], f"a 5 px box is warned about: {warn}")
+
+
+def big_video_case(haptic, tmp, video, boxes, weights, bj):
+    """2. Videos: overlay.mp4 at a bounded size by default, progress for every stage, speeds."""
+    if cv2 is None:
+        return
+    frames = []
+    cap = cv2.VideoCapture(video)
+    while True:
+        ok, f = cap.read()
+        if not ok:
+            break
+        frames.append(cv2.resize(f, (1600, 1200), interpolation=cv2.INTER_LINEAR))
+    big = os.path.join(tmp, "i15_big.avi")
+    wr = cv2.VideoWriter(big, cv2.VideoWriter_fourcc(*"MJPG"), 12, (1600, 1200))
+    for f in frames:
+        wr.write(f)
+    wr.release()
+    sx = 1600 / 320
+    scaled = json.loads(json.dumps(bj))
+    for t in scaled["tracks"]:
+        t["boxes"] = [None if b is None else [v * sx for v in b] for b in t["boxes"]]
+    k = scaled["intrinsics"]
+    scaled["intrinsics"] = {"fx": k["fx"] * sx, "fy": k["fy"] * sx, "cx": (k["cx"] + 0.5) * sx - 0.5,
+                            "cy": (k["cy"] + 0.5) * sx - 0.5}
+    bp = os.path.join(tmp, "i15_big.json")
+    json.dump(scaled, open(bp, "w"))
+    out = os.path.join(tmp, "i15_bigout")
+    r = run([haptic, "run", "--video", big, "--boxes", bp, "--weights", weights, "--out", out, "--backend", "cpu",
+             "--box-smoothing", "none"])
+    check(r.returncode == 0, f"a 1600x1200 run with videos ({r.stderr.strip()[-300:]})")
+    if r.returncode != 0:
+        return
+    c = cv2.VideoCapture(os.path.join(out, "overlay.mp4"))
+    size = (int(c.get(cv2.CAP_PROP_FRAME_WIDTH)), int(c.get(cv2.CAP_PROP_FRAME_HEIGHT)))
+    check(size == (1280, 960), f"overlay.mp4 long side bounded at 1280 by default: {size}")
+    check(video_frames(os.path.join(out, "overlay.mp4")) == FRAMES, "overlay.mp4 has every frame")
+    check("network" in r.stderr and "writing videos" in r.stderr, "progress for the network and the video writing")
+    last = [l for l in r.stderr.splitlines() if l.startswith("haptic run: ") and "end to end" in l]
+    check(len(last) == 1 and "network" in last[0], f"end-to-end frames/s beside the network's: {last}")
+    s = json.load(open(os.path.join(out, "summary.json")))
+    check(s["frames_per_second"] > 0 and s["network_frames_per_second"] >= s["frames_per_second"] and
+          s["seconds"]["total"] >= s["seconds"]["network"], f"summary speeds: {s['frames_per_second']:.2f} end to end, "
+          f"{s['network_frames_per_second']:.2f} network, seconds {s['seconds']}")
+    out0 = os.path.join(tmp, "i15_bigout0")
+    r = run([haptic, "run", "--video", big, "--boxes", bp, "--weights", weights, "--out", out0, "--backend", "cpu",
+             "--box-smoothing", "none", "--video-size", "0", "-q"])
+    c = cv2.VideoCapture(os.path.join(out0, "overlay.mp4"))
+    size = (int(c.get(cv2.CAP_PROP_FRAME_WIDTH)), int(c.get(cv2.CAP_PROP_FRAME_HEIGHT)))
+    check(r.returncode == 0 and size == (1600, 1200), f"--video-size 0: the video's own size: {size}")
+    # The streamed overlay (drawn while the network runs) and the same frame drawn after it at
+    # full size, scaled: the meshes land in the same place (mean abs difference of the frames,
+    # a few grey levels from the two scalings).
+    a = cv2.VideoCapture(os.path.join(out, "overlay.mp4"))
+    b = cv2.VideoCapture(os.path.join(out0, "overlay.mp4"))
+    diffs = []
+    for _ in range(FRAMES):
+        ok1, fa = a.read()
+        ok2, fb = b.read()
+        if not (ok1 and ok2):
+            break
+        fb = cv2.resize(fb, (fa.shape[1], fa.shape[0]), interpolation=cv2.INTER_AREA)
+        diffs.append(float(np.abs(fa.astype(np.float32) - fb.astype(np.float32)).mean()))
+    check(len(diffs) == FRAMES and max(diffs) < 6, f"bounded and full-size overlays agree: {max(diffs or [99]):.2f}")
+
+
 def main():
     haptic = os.environ.get("HAPTIC_BIN")
     if not haptic or not os.path.exists(haptic):
@@ -181,6 +465,8 @@ def main():
         nh = os.path.join(tmp, "no_hand.safetensors")
         safetensors_file.write(nh, no_hand, meta)
         expect_refused("no hand model", args(weights=nh), tmp, "--mano")
+        issue15(haptic, tmp, video, boxes, weights, bj)
+        big_video_case(haptic, tmp, video, boxes, weights, bj)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     print(f"{len(failures)} failed" if failures else "PASS")
