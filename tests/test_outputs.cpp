@@ -222,7 +222,7 @@ TEST(Outputs, NpzHasTheSpecArrays) {
       {"vertices", DType::F32, {T, V, 3}, &tr.vertices},
       {"keypoints_2d", DType::F32, {T, K, 2}, &tr.keypoints_2d},
   };
-  EXPECT_EQ(a.size(), want.size() + 3);  // + valid, faces, intrinsics
+  EXPECT_EQ(a.size(), want.size() + 4);  // + valid, interpolated, faces, intrinsics
   for (const Want& w : want) {
     SCOPED_TRACE(w.name);
     const haptic::Array& x = haptic::require(a, w.name, w.dtype, w.shape, path);

@@ -58,63 +58,98 @@ void Rasterizer::draw_mesh(const float* xyz, int V, const int64_t* faces, int64_
     else
       s[i] = {proj.f * X / Z + proj.cx, proj.f * Y / Z + proj.cy, Z};
   }
-  for (int64_t t = 0; t < F; ++t) {
-    const int64_t id[3] = {faces[t * 3], faces[t * 3 + 1], faces[t * 3 + 2]};
-    const Screen& a = s[id[0]];
-    const Screen& b = s[id[1]];
-    const Screen& c = s[id[2]];
-    if (!proj.orthographic && (a.z <= kNearPlane || b.z <= kNearPlane || c.z <= kNearPlane))
-      continue;
-    const float area = (b.u - a.u) * (c.v - a.v) - (b.v - a.v) * (c.u - a.u);
-    if (!(std::abs(area) > 1e-12f)) continue;  // degenerate or NaN
-    // Clamped as floats first: a vertex just past the near plane can project far outside.
-    const auto lo = [](float v, int n) { return int(std::ceil(std::clamp(v, -1.f, float(n)))); };
-    const auto hi = [](float v, int n) { return int(std::floor(std::clamp(v, -1.f, float(n)))); };
-    const int x0 = std::max(0, lo(std::min({a.u, b.u, c.u}), w_));
-    const int x1 = std::min(w_ - 1, hi(std::max({a.u, b.u, c.u}), w_));
-    const int y0 = std::max(0, lo(std::min({a.v, b.v, c.v}), h_));
-    const int y1 = std::min(h_ - 1, hi(std::max({a.v, b.v, c.v}), h_));
-    if (x0 > x1 || y0 > y1) continue;
-    const float inv_area = 1.f / area;
-    // Perspective-correct interpolation weighs the screen-space barycentrics by 1/Z.
-    const float iz[3] = {proj.orthographic ? 1.f : 1.f / a.z, proj.orthographic ? 1.f : 1.f / b.z,
-                         proj.orthographic ? 1.f : 1.f / c.z};
-    for (int y = y0; y <= y1; ++y) {
-      for (int x = x0; x <= x1; ++x) {
-        const float px = float(x), py = float(y);
-        // Barycentrics from signed sub-areas; dividing by the signed area makes either winding
-        // come out positive inside.
-        const float w0 = ((b.u - px) * (c.v - py) - (b.v - py) * (c.u - px)) * inv_area;
-        const float w1 = ((c.u - px) * (a.v - py) - (c.v - py) * (a.u - px)) * inv_area;
-        const float w2 = 1.f - w0 - w1;
-        if (w0 < 0 || w1 < 0 || w2 < 0) continue;
-        const float q0 = w0 * iz[0], q1 = w1 * iz[1], q2 = w2 * iz[2];
-        const float qs = q0 + q1 + q2;
-        const float Z = proj.orthographic ? w0 * a.z + w1 * b.z + w2 * c.z : 1.f / qs;
-        float& zbuf = depth_[size_t(y) * w_ + x];
-        if (!(Z < zbuf)) continue;
-        const float b0 = q0 / qs, b1 = q1 / qs, b2 = q2 / qs;
-        float n[3];
-        for (int k = 0; k < 3; ++k)
-          n[k] = b0 * normals[id[0] * 3 + k] + b1 * normals[id[1] * 3 + k] +
-                 b2 * normals[id[2] * 3 + k];
-        const float nl = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-        // A headlight: the direction towards the viewer (for perspective, from the point).
-        float l[3];
-        if (proj.orthographic) {
-          l[0] = 0, l[1] = 0, l[2] = -1;
-        } else {
-          const float X = (px - proj.cx) * Z / proj.f, Y = (py - proj.cy) * Z / proj.f;
-          const float ll = std::sqrt(X * X + Y * Y + Z * Z);
-          l[0] = -X / ll, l[1] = -Y / ll, l[2] = -Z / ll;
+  // Two passes over the triangles: the first finds, per pixel, the nearest fragment of this
+  // mesh (the depth test alone), the second shades only those winners. Shading (normal, light)
+  // is most of a fragment's cost, and a hand seen from the camera covers most pixels 2-4 times,
+  // so each pixel is shaded once instead of once per fragment that passes the test at its turn.
+  // The winner is the fragment the one-pass loop would have left last (the first of equal
+  // depths, by the strict test), computed with the same arithmetic: the pixels are the same.
+  ++generation_;
+  if (winner_.size() != depth_.size()) winner_.assign(depth_.size(), {0, 0});
+  for (int pass = 0; pass < 2; ++pass)
+    for (int64_t t = 0; t < F; ++t) {
+      const int64_t id[3] = {faces[t * 3], faces[t * 3 + 1], faces[t * 3 + 2]};
+      const Screen& a = s[id[0]];
+      const Screen& b = s[id[1]];
+      const Screen& c = s[id[2]];
+      if (!proj.orthographic && (a.z <= kNearPlane || b.z <= kNearPlane || c.z <= kNearPlane))
+        continue;
+      const float area = (b.u - a.u) * (c.v - a.v) - (b.v - a.v) * (c.u - a.u);
+      if (!(std::abs(area) > 1e-12f)) continue;  // degenerate or NaN
+      // Clamped as floats first: a vertex just past the near plane can project far outside.
+      const auto lo = [](float v, int n) { return int(std::ceil(std::clamp(v, -1.f, float(n)))); };
+      const auto hi = [](float v, int n) { return int(std::floor(std::clamp(v, -1.f, float(n)))); };
+      const int x0 = std::max(0, lo(std::min({a.u, b.u, c.u}), w_));
+      const int x1 = std::min(w_ - 1, hi(std::max({a.u, b.u, c.u}), w_));
+      const int y0 = std::max(0, lo(std::min({a.v, b.v, c.v}), h_));
+      const int y1 = std::min(h_ - 1, hi(std::max({a.v, b.v, c.v}), h_));
+      if (x0 > x1 || y0 > y1) continue;
+      const float inv_area = 1.f / area;
+      // Perspective-correct interpolation weighs the screen-space barycentrics by 1/Z.
+      const float iz[3] = {proj.orthographic ? 1.f : 1.f / a.z, proj.orthographic ? 1.f : 1.f / b.z,
+                           proj.orthographic ? 1.f : 1.f / c.z};
+      for (int y = y0; y <= y1; ++y) {
+        // The row's span inside the triangle: each barycentric is linear in x on a row, w = A + B x,
+        // so w >= 0 bounds x on one side. Widened by a pixel for rounding, the exact test below
+        // still decides every pixel; the span only skips the bounding box's empty parts, which
+        // for long thin triangles (a hand's spikes from random weights, an edge-on finger) are
+        // most of it.
+        int xs = x0, xe = x1;
+        {
+          const float py = float(y);
+          const float A0 = (b.u * (c.v - py) - (b.v - py) * c.u) * inv_area, B0 = (b.v - c.v) * inv_area;
+          const float A1 = (c.u * (a.v - py) - (c.v - py) * a.u) * inv_area, B1 = (c.v - a.v) * inv_area;
+          const float A[3] = {A0, A1, 1.f - A0 - A1}, B[3] = {B0, B1, -B0 - B1};
+          for (int k = 0; k < 3; ++k) {
+            if (!(std::abs(B[k]) > 1e-30f)) continue;
+            const float root = -A[k] / B[k];
+            if (!std::isfinite(root)) continue;
+            const float r = std::clamp(root, float(x0) - 2.f, float(x1) + 2.f);
+            if (B[k] > 0) xs = std::max(xs, int(std::floor(r)) - 1);
+            else xe = std::min(xe, int(std::ceil(r)) + 1);
+          }
         }
-        const float lambert =
-            nl > 0 ? std::abs(n[0] * l[0] + n[1] * l[1] + n[2] * l[2]) / nl : 0.f;
-        zbuf = Z;
-        color_[size_t(y) * w_ + x] = color * (kAmbient + kDiffuse * lambert);
+        for (int x = xs; x <= xe; ++x) {
+          const size_t pix = size_t(y) * w_ + x;
+          if (pass == 1 && (winner_[pix].generation != generation_ || winner_[pix].triangle != t)) continue;
+          const float px = float(x), py = float(y);
+          // Barycentrics from signed sub-areas; dividing by the signed area makes either winding
+          // come out positive inside.
+          const float w0 = ((b.u - px) * (c.v - py) - (b.v - py) * (c.u - px)) * inv_area;
+          const float w1 = ((c.u - px) * (a.v - py) - (c.v - py) * (a.u - px)) * inv_area;
+          const float w2 = 1.f - w0 - w1;
+          if (w0 < 0 || w1 < 0 || w2 < 0) continue;
+          const float q0 = w0 * iz[0], q1 = w1 * iz[1], q2 = w2 * iz[2];
+          const float qs = q0 + q1 + q2;
+          const float Z = proj.orthographic ? w0 * a.z + w1 * b.z + w2 * c.z : 1.f / qs;
+          if (pass == 0) {
+            float& zbuf = depth_[pix];
+            if (!(Z < zbuf)) continue;
+            zbuf = Z;
+            winner_[pix] = {generation_, t};
+            continue;
+          }
+          const float b0 = q0 / qs, b1 = q1 / qs, b2 = q2 / qs;
+          float n[3];
+          for (int k = 0; k < 3; ++k)
+            n[k] = b0 * normals[id[0] * 3 + k] + b1 * normals[id[1] * 3 + k] +
+                   b2 * normals[id[2] * 3 + k];
+          const float nl = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+          // A headlight: the direction towards the viewer (for perspective, from the point).
+          float l[3];
+          if (proj.orthographic) {
+            l[0] = 0, l[1] = 0, l[2] = -1;
+          } else {
+            const float X = (px - proj.cx) * Z / proj.f, Y = (py - proj.cy) * Z / proj.f;
+            const float ll = std::sqrt(X * X + Y * Y + Z * Z);
+            l[0] = -X / ll, l[1] = -Y / ll, l[2] = -Z / ll;
+          }
+          const float lambert =
+              nl > 0 ? std::abs(n[0] * l[0] + n[1] * l[1] + n[2] * l[2]) / nl : 0.f;
+          color_[pix] = color * (kAmbient + kDiffuse * lambert);
+        }
       }
     }
-  }
 }
 
 void Rasterizer::composite(cv::Mat& bgr, float alpha) const {

@@ -56,6 +56,14 @@ class Rasterizer {
   int w_, h_;
   std::vector<float> depth_;
   std::vector<cv::Vec3f> color_;
+  // Per pixel, the triangle of the current draw_mesh call that is nearest there (valid when
+  // its generation is the call's), so the shading pass shades each pixel once.
+  struct Winner {
+    uint64_t generation = 0;
+    int64_t triangle = 0;
+  };
+  std::vector<Winner> winner_;
+  uint64_t generation_ = 0;
 };
 
 // Area-weighted vertex normals of a triangle mesh, unit length; a vertex no triangle uses (or

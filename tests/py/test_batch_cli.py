@@ -98,6 +98,23 @@ def body(tmp):
     weights = os.path.join(tmp, "demo1", "inputs", "demo_weights.safetensors")
     with open(os.path.join(tmp, "malformed.json"), "w") as f:
         f.write('{"tracks": [{"id": "right", "side": "right", "boxes": [[1, 2, 3]')
+    # A video cut short (an MJPG AVI whose header declares its frames, cut in half): its failure
+    # names the video and the frame where decoding stopped, not the boxes (issue 15).
+    import cv2
+    cap = cv2.VideoCapture(os.path.join(tmp, "demo1", "inputs", "demo_input.mp4"))
+    frames_bgr = []
+    while True:
+        ok, fr = cap.read()
+        if not ok:
+            break
+        frames_bgr.append(fr)
+    avi = os.path.join(tmp, "whole.avi")
+    wr = cv2.VideoWriter(avi, cv2.VideoWriter_fourcc(*"MJPG"), 12, (frames_bgr[0].shape[1], frames_bgr[0].shape[0]))
+    for fr in frames_bgr:
+        wr.write(fr)
+    wr.release()
+    raw = open(avi, "rb").read()
+    open(os.path.join(tmp, "cut.avi"), "wb").write(raw[: len(raw) // 2])
     manifest = os.path.join(tmp, "videos.txt")
     with open(manifest, "w") as f:
         f.write("# two broken entries among four good ones\n"
@@ -107,9 +124,10 @@ def body(tmp):
                 "demo3/inputs/demo_input.mp4 malformed.json broken_boxes\n"
                 "\n"
                 "demo3/inputs/demo_input.mp4 demo3/inputs/demo_boxes.json three 300 300 64 48\n"
-                "demo4/inputs/demo_input.mp4 demo4/inputs/demo_boxes.json\n")
+                "demo4/inputs/demo_input.mp4 demo4/inputs/demo_boxes.json\n"
+                "cut.avi demo1/inputs/demo_boxes.json broken_cut\n")
     good = ["demo_input", "demo_input-2", "three", "demo_input-3"]
-    broken = ["broken_missing", "broken_boxes"]
+    broken = ["broken_missing", "broken_boxes", "broken_cut"]
     common = ["--manifest", manifest, "--weights", weights, "--window", str(FRAMES), "--no-videos"]
     vk = common + ["--backend", "vulkan"]
 
@@ -131,8 +149,12 @@ def body(tmp):
               f"the missing video's error names the file and the line: {by_name['broken_missing']}")
     if "broken_boxes" in by_name:
         check("malformed.json" in by_name["broken_boxes"]["error"], f"the bad boxes' error names the file: {by_name['broken_boxes']}")
+    if "broken_cut" in by_name:
+        e = by_name["broken_cut"]["error"]
+        check("cut.avi" in e and "decoding stopped at frame" in e and "declares" in e,
+              f"the cut video's failure names the video and the frame where decoding stopped: {e}")
     s = json.load(open(os.path.join(A, "summary.json")))
-    check(s["videos"] == {"in_shard": 6, "done": 4, "complete": 0, "failed": 2}, f"summary counts {s['videos']}")
+    check(s["videos"] == {"in_shard": 7, "done": 4, "complete": 0, "failed": 3}, f"summary counts {s['videos']}")
     check(s["frames"] == 4 * FRAMES, f"summary frames {s['frames']}")
     for k in ("batch", "decode", "preprocess", "device", "write"):
         check(s["frames_per_second"][k] > 0, f"summary frames/s {k} = {s['frames_per_second'][k]:.2f}")
@@ -198,7 +220,7 @@ def body(tmp):
     check(r.returncode == 0, f"merge (rc {r.returncode}: {r.stderr.strip()})")
     m = json.load(open(os.path.join(C, "summary.json")))
     mf = json.load(open(os.path.join(C, "failures.json")))
-    check(m["videos"]["done"] == 4 and m["videos"]["failed"] == 2 and m["shards"]["missing"] == [],
+    check(m["videos"]["done"] == 4 and m["videos"]["failed"] == 3 and m["shards"]["missing"] == [],
           f"merged counts {m['videos']}, shards {m['shards']}")
     check(sorted(e["name"] for e in mf) == sorted(broken), "merged failures")
     check(sorted(m["incomplete"]) == sorted(broken), f"merge lists the videos still to do: {m['incomplete']}")
