@@ -103,6 +103,21 @@ def expect_refused(name, args, tmp, needle):
     check(not files, f"refused {name}: no outputs ({files})")
 
 
+def help_entry(text, opt):
+    """An option's entry in CLI11's help: its line and the wrapped description lines after it."""
+    out, inside = [], False
+    for line in text.splitlines():
+        st = line.strip()
+        if st.startswith("-"):
+            inside = st.startswith(opt + " ") or st.startswith(opt + ",") or st == opt or \
+                any(part.strip().split(" ")[0] == opt for part in st.split(","))
+        elif not st:
+            inside = False
+        if inside:
+            out.append(st)
+    return " ".join(out)
+
+
 def one_error(r, needle, code=None):
     """The run failed with exactly one `haptic: error:` line that contains `needle`."""
     lines = [l for l in r.stderr.splitlines() if l.strip()]
@@ -141,12 +156,12 @@ def issue15(haptic, tmp, video, boxes, weights, bj):
     h = run([haptic, "run", "--help"]).stdout
     for opt in ("--backend", "--window", "--video-size", "--box-scale", "--box-smoothing", "--uplift", "--fx",
                 "--cx", "--mano", "--device", "--no-videos", "--force", "--skip-bad-images"):
-        line = " ".join(l for l in h.splitlines() if l.strip().startswith(opt))
+        line = help_entry(h, opt)
         check("default" in line, f"run --help states the default of {opt}: {line.strip()[:160]}")
     check("at least half" in h and "interpolat" in h, "run --help states the gap rule")
     for cmd in ("batch", "demo", "forward", "mano"):
         hc = run([haptic, cmd, "--help"]).stdout
-        line = " ".join(l for l in hc.splitlines() if l.strip().startswith("--backend"))
+        line = help_entry(hc, "--backend")
         check("auto (default" in line, f"{cmd} --help: --backend auto is the default: {line.strip()[:120]}")
 
     # 3. An unwritable --out is refused before anything is decoded (the video here does not even
