@@ -95,12 +95,19 @@ void draw_background(cv::Mat& img, const SideViewCamera& cam, int t) {
 
 cv::Mat render_side_frame(const TrackResult& tr, const SideViewCamera& cam, int t, int width,
                           int height, int track_index) {
+  Rasterizer r(width, height);
+  return render_side_frame(tr, cam, t, r, track_index);
+}
+
+cv::Mat render_side_frame(const TrackResult& tr, const SideViewCamera& cam, int t, Rasterizer& r,
+                          int track_index) {
+  const int width = r.width(), height = r.height();
   cv::Mat img(height, width, CV_8UC3);
   draw_background(img, cam, t);
   if (t < tr.frames && tr.valid[t]) {
     std::vector<float> view(size_t(tr.V) * 3);
     SideViewCamera::to_view(&tr.vertices[size_t(t) * tr.V * 3], view.data(), tr.V);
-    Rasterizer r(width, height);
+    r.clear();
     r.draw_mesh(view.data(), tr.V, tr.faces.data(), int64_t(tr.faces.size() / 3), cam.proj,
                 track_color(track_index));
     r.composite(img, 1.f);
@@ -128,8 +135,9 @@ void write_side_video(const std::string& path, const TrackResult& tr, int width,
   if (tr.frames <= 0) throw InputError(path + ": track '" + tr.id + "' has no frames");
   Mp4Writer writer(path, {width, height}, fps);
   const SideViewCamera cam = SideViewCamera::fit(tr, width, height);
+  Rasterizer raster(width, height);  // one for every frame: its buffers are 10 MB at 640x480
   for (int t = 0; t < tr.frames; ++t) {
-    writer.write(render_side_frame(tr, cam, t, width, height, track_index));
+    writer.write(render_side_frame(tr, cam, t, raster, track_index));
     if (on_frame) on_frame(t);
   }
   writer.finish();

@@ -34,6 +34,10 @@ struct SideViewCamera {
 cv::Mat render_side_frame(const TrackResult& tr, const SideViewCamera& cam, int t, int width,
                           int height, int track_index = 0);
 
+// The same drawn with a scratch rasteriser of the frame's size (reused across frames).
+cv::Mat render_side_frame(const TrackResult& tr, const SideViewCamera& cam, int t, Rasterizer& r,
+                          int track_index = 0);
+
 // Writes all tr.frames frames. Throws InputError naming `path` on a bad size or fps or a file
 // that cannot be written; nothing is left behind then.
 // `on_frame` (optional) is called after each frame is encoded (progress).
