@@ -11,6 +11,7 @@
 
 #include <opencv2/core.hpp>
 
+#include <functional>
 #include <string>
 
 namespace haptic {
@@ -33,9 +34,15 @@ struct SideViewCamera {
 cv::Mat render_side_frame(const TrackResult& tr, const SideViewCamera& cam, int t, int width,
                           int height, int track_index = 0);
 
+// The same drawn with a scratch rasteriser of the frame's size (reused across frames).
+cv::Mat render_side_frame(const TrackResult& tr, const SideViewCamera& cam, int t, Rasterizer& r,
+                          int track_index = 0);
+
 // Writes all tr.frames frames. Throws InputError naming `path` on a bad size or fps or a file
 // that cannot be written; nothing is left behind then.
+// `on_frame` (optional) is called after each frame is encoded (progress).
 void write_side_video(const std::string& path, const TrackResult& tr, int width, int height,
-                      float fps, int track_index = 0);
+                      float fps, int track_index = 0,
+                      const std::function<void(int)>& on_frame = nullptr);
 
 }  // namespace haptic
