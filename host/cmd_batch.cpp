@@ -11,6 +11,7 @@
 #include "host/run_options.h"
 #include "model/io/array.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -46,8 +47,9 @@ const Command kBatch("batch", [](CLI::App& app) {
   auto* c = app.add_subcommand("batch", "`haptic run` over a manifest of videos (resumable, shardable)");
   auto o = std::make_shared<BatchCli>();
   c->add_option("--manifest", o->manifest,
-                "videos: text lines `video boxes [name] [fx fy cx cy]` or a JSON list of "
-                "{video, boxes, name?, intrinsics?}; paths relative to the manifest's folder");
+                "videos: text lines `video [boxes|-] [name] [fx fy cx cy]` or a JSON list of "
+                "{video, boxes?, name?, intrinsics?}; paths relative to the manifest's folder; a video "
+                "without boxes has its hands detected first (kept in DIR/<name>/inputs/)");
   c->add_option("--weights", o->run.weights, "weights (.safetensors from `haptic convert`)");
   c->add_option("--out", o->run.out, "output folder: DIR/<name>/ per video, summary and failures")->required();
   c->add_option("--shard", o->shard, "I/N: this process takes manifest entries with index % N == I (0-based)");
@@ -61,6 +63,7 @@ const Command kBatch("batch", [](CLI::App& app) {
   c->add_flag("--merge", o->merge, "gather every shard's summary and failures in --out into summary.json "
                                    "and failures.json (with --manifest: also list videos not complete)");
   add_run_options(*c, o->run, false);
+  detect::add_detect_options(*c, o->run.detector, "--detector-model");
   c->callback([o] {
     namespace fs = std::filesystem;
     RunCli& r = o->run;
@@ -114,6 +117,13 @@ const Command kBatch("batch", [](CLI::App& app) {
     bo.run.summary_extra["backend_choice"] = r.backend_why;
     bo.model_fingerprint = {{"weights_fnv1a64", weights_hash}, {"hand_model", m.mano.source}, {"f16", r.f16}};
 
+    // The hand tracker, only when some video comes without boxes.
+    std::unique_ptr<detect::InputDetector> detector;
+    if (std::any_of(mine.begin(), mine.end(), [](const ManifestEntry& e) { return e.boxes.empty(); })) {
+      detector = std::make_unique<detect::InputDetector>(r.detector, r.backend, r.device);
+      bo.detector = detector.get();
+      bo.detector_fingerprint = {{"model", r.detector.model}, {"max_hands", r.detector.max_hands}};
+    }
     BatchResult res = run_batch(mine, bo, *m.net, m.mano);
     BatchContext ctx;
     ctx.manifest = o->manifest;

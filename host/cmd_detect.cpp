@@ -2,8 +2,8 @@
 // palm detector and the landmark model, run by the engine), written as the boxes `haptic run`
 // reads and the keypoints `haptic refine` fits (host/detect/).
 #include "host/command.h"
-#include "host/detect/detect_video.h"
-#include "model/detector/hand_models_graph.h"
+#include "host/backend_choice.h"
+#include "host/detect/detect_inputs.h"
 #include "model/io/array.h"
 
 #include <cstdio>
@@ -12,6 +12,8 @@
 
 namespace haptic {
 namespace {
+
+using detect::DetectCli;
 
 const char* kFooter = R"(Outputs in --out:
   boxes.json      the `haptic run --boxes` format: one track per hand side ("right", "left"),
@@ -28,22 +30,17 @@ keeps it). The models: palm_detection_<model>.tflite and hand_landmark_<model>.t
 )";
 
 struct Opts {
-  std::string video, out, backend = "auto", model = "full", models;
-  int max_hands = 2, device = -1;
+  std::string video, out, backend = "auto";
+  DetectCli det;
+  int device = -1;
   bool no_videos = false, quiet = false;
 };
 
 void run_detect(Opts o) {
-  if (o.max_hands < 1) throw InputError("--max-hands: expected at least 1, got " + std::to_string(o.max_hands));
-  detect::HandModelsOptions mo;
-  mo.backend = o.backend == "vulkan" ? detect::GraphBackend::Vulkan : detect::GraphBackend::Cpu;
-  mo.model = o.model;
-  mo.models_dir = o.models;
-  mo.landmark_batch = o.max_hands;
-  if (o.device >= 0) mo.device.device_index = o.device;
-  auto models = detect::make_hand_models(mo);
+  resolve_backend(o.backend, o.device, o.quiet);
+  auto models = detect::make_detector(o.det, o.backend, o.device);
   detect::DetectOptions opt;
-  opt.tracker.max_hands = o.max_hands;
+  opt.tracker.max_hands = o.det.max_hands;
   opt.video = !o.no_videos;
   opt.quiet = o.quiet;
   const detect::DetectResult r = detect::detect_video(o.video, o.out, *models, opt);
@@ -64,17 +61,11 @@ const Command kDetect("detect", [](CLI::App& app) {
   auto o = std::make_shared<Opts>();
   c->add_option("--video", o->video, "video file or folder of images")->required();
   c->add_option("--out", o->out, "output folder")->required();
-  c->add_option("--backend", o->backend, "auto, vulkan or cpu")
-      ->check(CLI::IsMember({"auto", "vulkan", "cpu"}))
-      ->capture_default_str();
-  c->add_option("--device", o->device, "Vulkan device index (haptic devices)");
-  c->add_option("--max-hands", o->max_hands, "hands tracked at most")->capture_default_str();
-  c->add_option("--model", o->model, "full or lite MediaPipe models")
-      ->check(CLI::IsMember({"full", "lite"}))
-      ->capture_default_str();
-  c->add_flag("--no-videos", o->no_videos, "do not write detect.mp4");
-  c->add_option("--detector-models", o->models, "folder with the four .tflite files (default: $HAPTIC_MODELS, else ~/.cache/haptic-vk/models)");
-  c->add_flag("--quiet", o->quiet, "no progress line");
+  c->add_option("--backend", o->backend, kBackendHelp)->check(CLI::IsMember({"auto", "vulkan", "cpu"}));
+  c->add_option("--device", o->device, "Vulkan device index (default: the best by type; see `haptic devices`)");
+  detect::add_detect_options(*c, o->det, "--model");
+  c->add_flag("--no-videos", o->no_videos, "do not write detect.mp4 (default: write it)");
+  c->add_flag("-q,--quiet", o->quiet, "no progress line");
   c->callback([o] { run_detect(*o); });
 });
 

@@ -110,7 +110,18 @@ void print_row(const std::string& id, const SolveReport& r, const TrackStats& be
               after.keypoint_error_px, before.accel_3d_mm, after.accel_3d_mm);
 }
 
-void run_refine(const Opts& o) {
+// Without --keypoints: those the hand tracker found when the run was made from a video alone.
+std::string keypoints_path(const Opts& o) {
+  if (!o.keypoints.empty()) return o.keypoints;
+  const fs::path detected = fs::path(o.run) / "inputs" / "keypoints.json";
+  if (!fs::exists(detected))
+    throw InputError("--keypoints: not given, and " + detected.string() +
+                     " (written when `haptic run` detects the hands itself) is not there");
+  return detected.string();
+}
+
+void run_refine(Opts o) {
+  o.keypoints = keypoints_path(o);
   if (fs::exists(o.out) && fs::exists(o.run) && fs::equivalent(o.out, o.run))
     throw InputError("--out " + o.out + ": is the --run folder; write the refined tracks elsewhere");
   const int threads = o.threads > 0 ? o.threads : int(std::max(1u, std::thread::hardware_concurrency()));
@@ -225,7 +236,9 @@ const Command kRefine("refine", [](CLI::App& app) {
   c->footer(kFooter);
   auto o = std::make_shared<Opts>();
   c->add_option("--run", o->run, "a `haptic run` output folder (<track>.npz, summary.json)")->required();
-  c->add_option("--keypoints", o->keypoints, "2D keypoints JSON (schema below)")->required();
+  c->add_option("--keypoints", o->keypoints,
+                 "2D keypoints JSON (schema below; default: RUN/inputs/keypoints.json, which `haptic run` "
+                 "writes when it detects the hands itself)");
   c->add_option("--out", o->out, "output folder for the refined tracks")->required();
   c->add_option("--mano", o->mano, "hand model (default: the one named in the run's summary.json)");
   c->add_option("--solver", o->solver, "ceres or adamw (the paper's baseline)")

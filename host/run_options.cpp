@@ -55,8 +55,10 @@ void add_run_options(CLI::App& c, RunCli& o, bool inputs) {
   if (inputs) {
     c.add_option("--video", o.video, "video file (mp4, avi, mkv, ...) or folder of images (sorted by name)")->required();
     c.add_option("--boxes", o.boxes, "hand boxes: JSON {\"tracks\": [{\"id\", \"side\", \"boxes\"}], \"intrinsics\"?} "
-                                     "or CSV frame,track,side,x1,y1,x2,y2")
-        ->required();
+                                     "or CSV frame,track,side,x1,y1,x2,y2 (default: the hands are detected "
+                                     "first with MediaPipe Hands, and the boxes and keypoints kept in "
+                                     "OUT/inputs/ for `haptic refine`)");
+    detect::add_detect_options(c, o.detector, "--detector-model");
     c.add_option("--weights", o.weights, "weights (.safetensors from `haptic convert`)")->required();
     c.add_option("--out", o.out, "output folder; made whole at the end (a non-empty folder that holds no "
                                  "earlier run is refused unless --force)")

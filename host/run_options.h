@@ -1,6 +1,7 @@
 #pragma once
 // The options `haptic run`, `haptic demo` and `haptic batch` share, and loading the model they
 // name.
+#include "host/detect/detect_inputs.h"
 #include "host/run_pipeline.h"
 
 #include <CLI/CLI.hpp>
@@ -21,6 +22,7 @@ struct RunCli {
   int device = -1;
   int video_size = 1280;
   bool quiet = false, no_videos = false, f16 = false, force = false, skip_bad_images = false;
+  detect::DetectCli detector;  // without --boxes: the hand tracker's options
 };
 
 // The gap rule and the defaults, for --help (README "Boxes, gaps and defaults" says the same).

@@ -539,7 +539,8 @@ void write_outputs(const RunOptions& opts, const RunResult& r0, const std::strin
   }
   StageTimes times = r0.times;
   times.write = since(t0);
-  write_summary_with(opts.out, opts, r0, times, device, backend, "");
+  write_summary_with(opts.out, opts, r0, times, device, backend,
+                     opts.final_out.empty() ? "" : absolute_path(opts.final_out));
 }
 
 RunResult run_video(const RunOptions& opts, Network& net, const ManoModel& mano, RunOutputFolder* given) {

@@ -38,6 +38,9 @@ struct RunOptions {
   // out: the folder the files are written into (run_video: the final folder, built in a
   // staging sibling and swapped in; write_outputs: exactly there).
   std::string video, boxes, out;
+  // write_outputs: where `out` will be moved once written (haptic batch's staging), so the paths
+  // inside it are recorded in summary.json where they will be; empty: `out` stays.
+  std::string final_out;
   Uplift uplift = Uplift::Haptic;
   IntrinsicsFlags intrinsics;
   float box_scale = 1.f;

@@ -83,7 +83,10 @@ nlohmann::json video_fingerprint(const ManifestEntry& e, const BatchOptions& o) 
   f["video_size"] = video_size(e.video);
   f["boxes"] = e.boxes;
   std::error_code ec;
-  f["boxes_fnv1a64"] = fs::is_regular_file(e.boxes, ec) ? file_hash_fnv1a64(e.boxes) : "missing";
+  if (e.boxes.empty())
+    f["detector"] = o.detector_fingerprint;
+  else
+    f["boxes_fnv1a64"] = fs::is_regular_file(e.boxes, ec) ? file_hash_fnv1a64(e.boxes) : "missing";
   f["uplift"] = r.uplift == Uplift::Haptic ? "haptic" : "weak2full";
   f["box_smoothing"] = r.smoothing == BoxSmoothing::Official ? "official" : "none";
   f["box_scale"] = r.box_scale;
@@ -120,6 +123,7 @@ BatchResult run_batch(const std::vector<ManifestEntry>& entries, const BatchOpti
       notes.push_back(e.name + ": recomputing: " + why);
     discard_staging(o.out, e.name);
     job->opts = entry_options(e, o, staging_dir(o.out, e.name));
+    job->opts.final_out = final_dir;
     res.videos.push_back(rec);
     pending.push_back(std::move(job));
   }
@@ -158,6 +162,15 @@ BatchResult run_batch(const std::vector<ManifestEntry>& entries, const BatchOpti
       StageTimes t;
       try {
         auto t0 = Clock::now();
+        if (job.opts.boxes.empty()) {
+          if (!o.detector) throw InputError(job.entry.where + ": no boxes, and no hand tracker to find them");
+          const detect::DetectedInputs in =
+              o.detector->detect(job.opts.video, (fs::path(job.opts.out) / "inputs").string(), true);
+          job.opts.boxes = in.boxes;
+          job.opts.summary_extra["detection"] = in.summary;
+          t.decode += since(t0);
+          t0 = Clock::now();
+        }
         VideoSource video(job.opts.video, job.opts.skip_bad_images);  // counts the frames by decoding it
         t.decode += since(t0);
         t0 = Clock::now();

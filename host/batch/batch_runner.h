@@ -9,6 +9,7 @@
 // each clip's outputs depend on that clip alone, so the grouping changes no result: every
 // DIR/<name>/ holds what `haptic run` writes for that video.
 #include "host/batch/manifest.h"
+#include "host/detect/detect_inputs.h"
 #include "host/run_pipeline.h"
 
 #include <nlohmann/json.hpp>
@@ -32,6 +33,10 @@ struct BatchOptions {
   std::string backend;
   // Identifies the model (weights hash, hand model) in each video's completion fingerprint.
   nlohmann::json model_fingerprint;
+  // Finds the hands of videos that come without boxes (shared by the workers); null: such a
+  // video fails.
+  detect::InputDetector* detector = nullptr;
+  nlohmann::json detector_fingerprint;  // its models and settings
 };
 
 struct VideoRecord {

@@ -85,13 +85,14 @@ std::vector<ManifestEntry> parse_text(const std::string& text, const std::string
     const std::string where = path + ":" + std::to_string(no);
     auto f = split_fields(line, where);
     if (f.empty()) continue;
-    if (f.size() != 2 && f.size() != 3 && f.size() != 6 && f.size() != 7)
-      throw InputError(where + ": expected `video boxes [name] [fx fy cx cy]` (2, 3, 6 or 7 fields), found " +
+    if (f.size() != 1 && f.size() != 2 && f.size() != 3 && f.size() != 6 && f.size() != 7)
+      throw InputError(where + ": expected `video [boxes|-] [name] [fx fy cx cy]` (1, 2, 3, 6 or 7 fields), found " +
                        std::to_string(f.size()));
     ManifestEntry e;
     e.where = where;
     e.video = resolve(f[0], base_dir);
-    e.boxes = resolve(f[1], base_dir);
+    // No boxes (a lone video, or "-"): the hand tracker finds them.
+    if (f.size() > 1 && f[1] != "-") e.boxes = resolve(f[1], base_dir);
     if (f.size() == 3 || f.size() == 7) e.name = f[2];
     if (f.size() >= 6) {
       const size_t k = f.size() - 4;
@@ -137,7 +138,7 @@ std::vector<ManifestEntry> parse_json(const std::string& text, const std::string
     ManifestEntry e;
     e.where = where;
     e.video = resolve(json_string(o, "video", where, true), base_dir);
-    e.boxes = resolve(json_string(o, "boxes", where, true), base_dir);
+    if (const std::string b = json_string(o, "boxes", where, false); !b.empty()) e.boxes = resolve(b, base_dir);
     e.name = json_string(o, "name", where, false);
     if (auto it = o.find("intrinsics"); it != o.end()) {
       if (!it->is_object()) throw InputError(where + ".intrinsics: expected {\"fx\", \"fy\"?, \"cx\"?, \"cy\"?}");

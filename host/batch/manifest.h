@@ -1,10 +1,12 @@
 #pragma once
 // The list of videos of `haptic batch`. Two spellings:
-//   text: one video a line, `video boxes [name] [fx fy cx cy]` (2, 3, 6 or 7 fields separated by
-//         blanks; a field with blanks in "double quotes", \" and \\ inside them); `#` starts a
-//         comment; blank lines are skipped.
-//   JSON: a list of objects {"video", "boxes", "name"?, "intrinsics"?: {"fx", "fy"?, "cx"?, "cy"?}}
+//   text: one video a line, `video [boxes|-] [name] [fx fy cx cy]` (1, 2, 3, 6 or 7 fields
+//         separated by blanks; a field with blanks in "double quotes", \" and \\ inside them);
+//         `#` starts a comment; blank lines are skipped.
+//   JSON: a list of objects {"video", "boxes"?, "name"?, "intrinsics"?: {"fx", "fy"?, "cx"?, "cy"?}}
 //         (a file whose first non-blank character is '[').
+// A video without boxes (a lone path, "-" in the boxes field, no "boxes" key) has its hands
+// detected by the tracker first (its boxes and keypoints kept in DIR/<name>/inputs/).
 // Relative paths are relative to the manifest's folder. Output names must be plain folder names
 // (no '/', not starting with '.', not a report's file name); a video without a name is named
 // after its file's stem, made unique in manifest order with -2, -3, ... Names are unique over
@@ -18,7 +20,7 @@
 namespace haptic {
 
 struct ManifestEntry {
-  std::string video, boxes, name;
+  std::string video, boxes, name;  // boxes empty: detected
   IntrinsicsFlags intrinsics;  // per video; each given value overrides the command line's
   int index = 0;               // 0-based position in the manifest (sharding)
   std::string where;           // "manifest.txt:12" or "manifest.json: [3]" for messages
