@@ -3,6 +3,7 @@
 // (bench/torch_baseline.py) in the same run. The work lives in bench/lib, which
 // bench/haptic_bench also runs on machines without OpenCV.
 #include "bench/lib/bench.h"
+#include "host/cli_checks.h"
 #include "host/command.h"
 
 #include <memory>
@@ -20,17 +21,17 @@ const Command kBench("bench", [](CLI::App& app) {
   c->add_option("--json", o->json, "also write one JSON object per line to this file");
   c->add_flag("--quick", o->quick, "a few kernels, the small model end to end");
   c->add_option("--repeats", o->repeats, "timed runs per kernel (median reported)")
-      ->check(CLI::PositiveNumber);
+      ->check(whole_number(1, 1 << 20, "at least 1 timed run"));
   c->add_option("--filter", o->filter, "only kernels whose name contains this");
   c->add_option("--images", o->images, "backbone images per kernel matmul (16: one window)")
-      ->check(CLI::PositiveNumber);
+      ->check(whole_number(1, 1 << 16, "at least 1 image"));
   c->add_option("--model", o->model, "end-to-end model: released (ViT-H) or small")
       ->check(CLI::IsMember({"released", "small"}));
   c->add_option("--e2e-windows", o->e2e_windows, "windows in the sequence after the first")
-      ->check(CLI::NonNegativeNumber);
+      ->check(whole_number(0, 1 << 20, "0 or more windows"));
   c->add_option("--linearity-windows", o->linearity_windows,
                 "time N windows against 8 N windows on each backend (0: skip)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(whole_number(0, 1 << 20, "0 or more windows"));
   c->add_flag("--skip-kernels", *skip_kernels, "no kernel benchmarks");
   c->add_flag("--skip-e2e", *skip_e2e, "no end-to-end runs");
   c->add_flag("--skip-cpu-e2e", *skip_cpu, "no end-to-end run on the CPU path");

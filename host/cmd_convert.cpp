@@ -2,6 +2,7 @@
 // read directly in C++ (no Python). Dimensions come from tensor shapes; head counts, which
 // shapes cannot tell, from options, --config, the checkpoint's hyper_parameters, or the
 // released defaults, in that order.
+#include "host/cli_checks.h"
 #include "host/command.h"
 #include "model/io/checkpoint.h"
 #include "model/io/config_yaml.h"
@@ -92,11 +93,11 @@ const Command kConvert("convert", [](CLI::App& app) {
                 "MODULE.NAME: accept this pickle global as inert data (at your own risk: "
                 "only for checkpoints you trust)");
   c->add_option("--vit-heads", o->vit_heads, "ViT attention heads (overrides --config)")
-      ->check(CLI::PositiveNumber);
+      ->check(whole_number(1, 4096, "1 or more heads"));
   c->add_option("--dec-heads", o->dec_heads, "decoder attention heads (overrides --config)")
-      ->check(CLI::PositiveNumber);
+      ->check(whole_number(1, 4096, "1 or more heads"));
   c->add_option("--dec-dim-head", o->dec_dim_head, "decoder head width (overrides --config)")
-      ->check(CLI::PositiveNumber);
+      ->check(whole_number(1, 1 << 16, "a width of 1 or more"));
   c->callback([o] { run_convert(*o); });
 });
 

@@ -1,6 +1,7 @@
 #include "host/run_options.h"
 
 #include "host/backend_choice.h"
+#include "host/cli_checks.h"
 #include "host/file_hash.h"
 #include "model/mano/mano_model.h"
 
@@ -18,38 +19,6 @@ const char* const kRunFooter =
     "the last. Then (--box-smoothing official) centres and sizes are smoothed as the official demo "
     "does. Filled-in frames are marked `interpolated` in <track>.npz/.json and drawn grey in "
     "overlay.mp4. Boxes smaller than 32 px get a warning (the network's crops are 256 px).";
-
-namespace {
-
-// Number checks with plain messages: CLI11's own ranges print the float limits in full
-// ("0 out of range 2.2250738585072014e-308 to 1.7976931348623157e+308...", issue 15).
-CLI::Validator finite_number(bool positive, const std::string& what) {
-  return CLI::Validator(
-      [positive, what](std::string& v) -> std::string {
-        char* end = nullptr;
-        const double x = std::strtod(v.c_str(), &end);
-        if (v.empty() || *end != '\0') return "expected a number (" + what + "), got '" + v + "'";
-        if (!std::isfinite(x) || std::fabs(x) > 3.0e38) return "expected a finite number (" + what + "), got " + v;
-        if (positive && !(x > 0)) return "expected a number > 0 (" + what + "), got " + v;
-        return "";
-      },
-      positive ? "NUMBER > 0" : "NUMBER");
-}
-
-CLI::Validator int_range(int lo, int hi, const std::string& why) {
-  return CLI::Validator(
-      [lo, hi, why](std::string& v) -> std::string {
-        char* end = nullptr;
-        errno = 0;
-        const long x = std::strtol(v.c_str(), &end, 10);
-        if (v.empty() || *end != '\0' || errno) return "expected a whole number " + why + ", got '" + v + "'";
-        if (x < lo || x > hi) return "expected " + why + ", got " + v;
-        return "";
-      },
-      "FRAMES");
-}
-
-}  // namespace
 
 void add_run_options(CLI::App& c, RunCli& o, bool inputs) {
   if (inputs) {
@@ -83,7 +52,7 @@ void add_run_options(CLI::App& c, RunCli& o, bool inputs) {
       ->check(CLI::IsMember({"official", "none"}));
   c.add_option("--window", o.window, "frames per network window T (default: the weights' own, 8; at least 2 "
                                      "with --uplift haptic, whose depth chain links windows; 1 with weak2full)")
-      ->check(int_range(1, 1 << 20, "frames per window (2..the model's frame table, 30 for HaPTIC)"));
+      ->check(whole_number(1, 1 << 20, "frames per window, 2..the model's frame table (30 for HaPTIC)", "FRAMES"));
   c.add_option("--video-size", o.video_size, "longest side of overlay.mp4 in pixels (default 1280; 0: the "
                                               "video's own size, much slower at 4K)")
       ->check(CLI::Validator(

@@ -302,7 +302,9 @@ def issue15(haptic, tmp, video, boxes, weights, bj):
     for args, needle in ((["runn"], "did you mean 'run'"), (["run", "--vidoe", video], "did you mean --video"),
                          (["run"] + common + ["--out", out_dir("bs"), "--box-scale", "0"], "--box-scale"),
                          (["run"] + common + ["--out", out_dir("bs"), "--backend", "gpu"], "--backend"),
-                         (["batch", "--jobz", "2", "--out", out_dir("b")], "did you mean --jobs"), ([], "command")):
+                         (["batch", "--jobz", "2", "--out", out_dir("b")], "did you mean --jobs"), ([], "command"),
+                         (["convert", "--checkpoint", boxes, "--out", out_dir("c"), "--vit-heads", "0"], "--vit-heads"),
+                         (["bench", "--repeats", "0"], "--repeats")):
         r = run([haptic] + args)
         ok, why = one_error(r, needle, 2)
         check(ok and len(r.stderr) < 400, f"usage error {' '.join(args[:2])}: exit 2, one line: {why}")
