@@ -34,6 +34,8 @@ int main(int argc, char** argv) {
     else if (a == "--skip-vulkan-e2e") o.vulkan_e2e = false;
     else if (a == "--vulkan-e2e-on-cpu-device") o.vulkan_e2e_on_cpu_device = true;
     else if (a == "--skip-torch") o.torch = false;
+    else if (a == "--skip-detector") o.detector = false;
+    else if (a == "--detector-models") o.detector_models = need(i);
     else if (a == "--python") o.python = need(i);
     else if (a == "--torch-script") o.torch_script = need(i);
     else if (a == "--torch-device") o.torch_device = need(i);
@@ -45,8 +47,11 @@ int main(int argc, char** argv) {
           "  [--skip-e2e]"
           " [--skip-cpu-e2e] [--skip-vulkan-e2e] [--vulkan-e2e-on-cpu-device] [--skip-torch]\n"
           "  [--python PATH] [--torch-script PATH] [--torch-device cpu|cuda] [--device N]\n"
+          "  [--skip-detector] [--detector-models DIR]\n"
           "Kernels at the released model's shapes and the model end to end, Vulkan vs the CPU\n"
-          "path vs PyTorch, in one run (see `haptic bench --help`).\n");
+          "path vs PyTorch, then the hand detector's models (palm detection, landmarks) on the\n"
+          "CPU path (1 thread, all), Vulkan and the independent tfjs-tflite runner, and the\n"
+          "tracker's frame against the network's, in one run (see `haptic bench --help`).\n");
       return 0;
     } else {
       std::fprintf(stderr, "haptic_bench: unknown argument '%s' (see --help)\n", a.c_str());

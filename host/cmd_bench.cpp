@@ -11,12 +11,12 @@ namespace haptic {
 namespace {
 
 const Command kBench("bench", [](CLI::App& app) {
-  auto* c = app.add_subcommand("bench", "benchmark kernels and the whole model against PyTorch");
+  auto* c = app.add_subcommand("bench", "benchmark kernels, the whole model against PyTorch, and the hand detector");
   auto o = std::make_shared<bench::Options>();
   auto dev = std::make_shared<int>(-1);
   auto skip_kernels = std::make_shared<bool>(false), skip_e2e = std::make_shared<bool>(false),
        skip_cpu = std::make_shared<bool>(false), skip_vk = std::make_shared<bool>(false),
-       skip_torch = std::make_shared<bool>(false);
+       skip_torch = std::make_shared<bool>(false), skip_detector = std::make_shared<bool>(false);
   c->add_option("--json", o->json, "also write one JSON object per line to this file");
   c->add_flag("--quick", o->quick, "a few kernels, the small model end to end");
   c->add_option("--repeats", o->repeats, "timed runs per kernel (median reported)")
@@ -42,6 +42,11 @@ const Command kBench("bench", [](CLI::App& app) {
   c->add_option("--torch-script", o->torch_script, "bench/torch_baseline.py to run");
   c->add_option("--torch-device", o->torch_device, "where torch runs: cpu, or cuda (then fp16 and bf16 too)")
       ->check(CLI::IsMember({"cpu", "cuda"}));
+  c->add_flag("--skip-detector", *skip_detector,
+              "no hand detector rows (palm detection and landmarks on each backend, the tracker's "
+              "frame against the network's)");
+  c->add_option("--detector-models", o->detector_models,
+                "folder of the MediaPipe Hands models (default: HAPTIC_MODELS, then the user cache)");
   c->add_option("--device", *dev, "Vulkan device index (default: best by type)");
   c->callback([=] {
     bench::Options r = *o;
@@ -50,6 +55,7 @@ const Command kBench("bench", [](CLI::App& app) {
     r.cpu_e2e = !*skip_cpu;
     r.vulkan_e2e = !*skip_vk;
     r.torch = !*skip_torch;
+    r.detector = !*skip_detector;
     if (*dev >= 0) r.device.device_index = uint32_t(*dev);
     if (bench::run(r) != 0) throw std::runtime_error("bench failed");
   });

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <vector>
 
 namespace haptic::bench {
@@ -31,6 +32,26 @@ double median_seconds(const std::function<void()>& f, int repeats) {
   }
   std::sort(t.begin(), t.end());
   return t[t.size() / 2];
+}
+
+WallCpu median_wall_cpu(const std::function<void()>& f, int repeats) {
+  auto cpu_now = [] {
+    timespec ts{};
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return double(ts.tv_sec) + double(ts.tv_nsec) * 1e-9;
+  };
+  f();  // warm-up
+  std::vector<double> wall, cpu;
+  for (int i = 0; i < std::max(repeats, 1); ++i) {
+    const double c0 = cpu_now();
+    const auto t0 = std::chrono::steady_clock::now();
+    f();
+    wall.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    cpu.push_back(cpu_now() - c0);
+  }
+  std::sort(wall.begin(), wall.end());
+  std::sort(cpu.begin(), cpu.end());
+  return {wall[wall.size() / 2], cpu[cpu.size() / 2]};
 }
 
 // The widest FMA packet this build targets, through Eigen's packet layer (which the CPU path's
@@ -72,7 +93,9 @@ std::string cpu_device_name() { return "cpu (" + ref::gemm_description() + ")"; 
 int run(const Options& o) {
   Sink out(o.json);
   if (o.kernels) run_kernels(o, out);
-  if (o.e2e) run_e2e(o, out);
+  E2eCosts e2e;
+  if (o.e2e) e2e = run_e2e(o, out);
+  if (o.detector) run_detector(o, out, e2e);
   return 0;
 }
 

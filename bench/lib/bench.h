@@ -11,6 +11,7 @@
 #include <fstream>
 #include <functional>
 #include <string>
+#include <vector>
 
 namespace haptic::bench {
 
@@ -26,6 +27,8 @@ struct Options {
   // Cost linear in frames: N windows (8·N frames) against 8·N windows, warm, on each backend
   // (the small model on CPUs, where the released one would take most of an hour); 0 skips.
   int linearity_windows = 8;
+  bool detector = true;        // the MediaPipe Hands models (detector_bench.cpp), when found
+  std::string detector_models;  // their folder (--detector-models); empty: HAPTIC_MODELS, cache
   int images = 4;             // backbone images per kernel matmul (16: one window of 8 frames)
   std::string model = "released";  // or "small": a narrow model with the same structure
   std::string python = "/usr/bin/python3";
@@ -50,8 +53,32 @@ class Sink {
 // Median seconds of `repeats` runs after one warm-up run.
 double median_seconds(const std::function<void()>& f, int repeats);
 
+// The same with the process's CPU time (all its threads, CLOCK_PROCESS_CPUTIME_ID) of each run
+// beside the wall time: on a shared machine the wall time grows with other people's load, the
+// CPU time much less; CPU / wall also says how many threads were busy. Each median on its own.
+struct WallCpu {
+  double wall_s = 0, cpu_s = 0;
+};
+WallCpu median_wall_cpu(const std::function<void()>& f, int repeats);
+
+// What the end-to-end part measured per backend, for rows that compare against it (the
+// detector's fraction of a window): the warm sequence's time per frame where one ran, else
+// the single cold window's.
+struct E2eFrameCost {
+  std::string backend, weights, model, device;  // "cpu" / "vulkan", "f32" / "f16", ...
+  int frames = 0;                               // frames the time is over
+  bool warm = false;                            // the sequence after the first window
+  double ms_per_frame = 0;
+};
+using E2eCosts = std::vector<E2eFrameCost>;
+
 void run_kernels(const Options& o, Sink& out);
-void run_e2e(const Options& o, Sink& out);
+E2eCosts run_e2e(const Options& o, Sink& out);
+// `e2e`: what run_e2e measured in this run (empty when it did not run).
+void run_detector(const Options& o, Sink& out, const E2eCosts& e2e);
+
+// HaPTIC's window: the released model runs on windows of this many frames.
+inline constexpr int kWindowFrames = 8;
 
 // The CPU's fp32 FMA peak over all OpenMP threads, GFLOP/s, measured.
 double cpu_fma_peak_gflops();

@@ -28,7 +28,7 @@ namespace haptic::bench {
 
 namespace {
 
-constexpr int kFrames = 8;  // the window the released model was trained with
+constexpr int kFrames = kWindowFrames;  // the window the released model was trained with
 
 ModelConfig bench_config(const std::string& name) {
   ModelConfig c;  // the released ViT-H + decoder sizes
@@ -149,6 +149,7 @@ struct E2e {
   ModelConfig c;
   std::map<std::string, std::map<int, double>> torch;  // dtype -> frames -> fps
   std::string model_name;
+  E2eCosts costs;  // per backend run, for the detector's fraction of a window
 
   void report(const std::string& device, const char* backend, const char* weights, int frames,
               double s, double rss, double wmb, const Network::DeviceMemory& dm) {
@@ -204,6 +205,10 @@ struct E2e {
     report(net->device_name(), backend_name(b), wt, kFrames, t.first_s, rss, wmb, dev);
     if (o.e2e_windows > 0)
       report(net->device_name(), backend_name(b), wt, kFrames * o.e2e_windows, t.seq_s, rss, wmb, dev);
+    const bool warm = o.e2e_windows > 0;
+    const int frames = warm ? kFrames * o.e2e_windows : kFrames;
+    costs.push_back({backend_name(b), wt, model_name, net->device_name(), frames, warm,
+                     (warm ? t.seq_s : t.first_s) * 1e3 / frames});
   }
 
   // Windows are independent, so 8·N windows should cost 8× N windows; a cost that grows with
@@ -250,7 +255,7 @@ struct E2e {
 
 }  // namespace
 
-void run_e2e(const Options& o, Sink& out) {
+E2eCosts run_e2e(const Options& o, Sink& out) {
   E2e e{o, out, bench_config(o.quick ? "small" : o.model), {}, o.quick ? "small" : o.model};
   std::printf("\nend to end: %s model (ViT %d x %d, decoder %d x %d), windows of %d frames, "
               "1 cold window then %d\n", e.model_name.c_str(), e.c.vit.depth, e.c.vit.embed_dim,
@@ -262,7 +267,7 @@ void run_e2e(const Options& o, Sink& out) {
         e.torch[dt] = run_torch(o, e.c, omp_get_max_threads(), dt);
   if (o.cpu_e2e) e.backend(Backend::Cpu, false);
   if (o.cpu_e2e) e.linearity(Backend::Cpu, true);
-  if (!o.vulkan_e2e) return;
+  if (!o.vulkan_e2e) return e.costs;
   const auto devs = hvk::Context::list_devices();
   const uint32_t chosen = hvk::Context::choose_device(devs, o.device);
   const auto it = std::find_if(devs.begin(), devs.end(), [&](const auto& d) { return d.index == chosen; });
@@ -273,7 +278,7 @@ void run_e2e(const Options& o, Sink& out) {
   if (cpu_device && e.model_name == "released" && !o.vulkan_e2e_on_cpu_device) {
     std::printf("vulkan end to end skipped: %s is a CPU device, where a released-size window "
                 "takes many minutes (--vulkan-e2e-on-cpu-device runs it)\n", info.name.c_str());
-    return;
+    return e.costs;
   }
   // fp32 weights only where the device holds them with room for the activations.
   const double f32_bytes = [&] {
@@ -291,6 +296,7 @@ void run_e2e(const Options& o, Sink& out) {
     std::printf("vulkan f32 weights skipped: %.0f MB of weights, the device heap has %.0f MB\n",
                 mb(f32_bytes), mb(double(info.device_local_bytes ? info.device_local_bytes : info.host_bytes)));
   e.backend(Backend::Vulkan, true);
+  return e.costs;
 }
 
 }  // namespace haptic::bench
