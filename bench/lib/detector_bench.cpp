@@ -204,6 +204,9 @@ RunnerTiming run_runner(const Runner& r, const std::string& model_path, const tf
   t.load_ms = j.at("load_ms").get<double>();
   t.ms = j.at("ms").get<std::vector<double>>();
   t.cpu_ms = j.at("cpu_ms").get<std::vector<double>>();
+  if (t.ms.size() != size_t(count) || t.cpu_ms.size() != size_t(count))
+    throw std::runtime_error("the tflite runner reported " + std::to_string(t.ms.size()) + " runs of " +
+                             model_path + ", expected " + std::to_string(count));
   // Same input, same model: output 0 should agree (the tests hold it to 1e-4 relative).
   const std::string name = m.tensor(m.outputs.at(0)).name;
   std::ifstream f(tmp + "/out/" + name + ".f32", std::ios::binary);
@@ -238,9 +241,11 @@ struct Bench {
   void row(const std::string& model, const std::string& backend, const std::string& device, int threads,
            int batch, double wall_ms, double cpu_ms, long long macs_per_image, const std::string& note = "") {
     const double per_image = wall_ms / batch;
-    const double gflops = 2.0 * double(macs_per_image) * batch / (wall_ms * 1e-3) * 1e-9;
-    std::printf("  %-20s %-12s %3s %5d %10.2f %10.2f %10.2f %8.1f %8.2f  %s\n", model.c_str(), backend.c_str(),
-                thr(threads).c_str(), batch, wall_ms, cpu_ms, per_image, double(macs_per_image) * 1e-6, gflops, note.c_str());
+    const double gflop = 2.0 * double(macs_per_image) * batch * 1e-9;
+    const double gflops = gflop / (wall_ms * 1e-3), per_cpu_s = gflop / (cpu_ms * 1e-3);
+    std::printf("  %-20s %-12s %3s %5d %10.2f %10.2f %10.2f %8.1f %8.2f %8.2f  %s\n", model.c_str(),
+                backend.c_str(), thr(threads).c_str(), batch, wall_ms, cpu_ms, per_image,
+                double(macs_per_image) * 1e-6, gflops, per_cpu_s, note.c_str());
     std::fflush(stdout);
     nlohmann::json j = {{"kind", "detector"},
                         {"model", model},
@@ -253,6 +258,7 @@ struct Bench {
                         {"ms_per_image", per_image},
                         {"macs_per_image", macs_per_image},
                         {"gflops", gflops},
+                        {"gflops_per_cpu_s", per_cpu_s},
                         {"repeats", repeats},
                         {"input", "seeded pattern"}};
     if (!note.empty()) j["note"] = note;
@@ -315,8 +321,10 @@ void run_detector(const Options& o, Sink& out, const E2eCosts& e2e) {
                 "+ %d timed runs\n", runner->node.c_str(), runner->script.c_str(), runner_warm, runner_reps);
   else
     std::printf("independent runner rows skipped: %s\n", runner_why.c_str());
-  std::printf("  %-20s %-12s %3s %5s %10s %10s %10s %8s %8s\n", "model", "backend", "thr", "batch", "ms/call",
-              "cpu ms", "ms/image", "Mmac/im", "GFLOP/s");
+  // GFLOP/s over wall time; "/cpu-s": over the process's CPU time, which a shared machine's
+  // load inflates less (for a multi-thread row: per busy thread).
+  std::printf("  %-20s %-12s %3s %5s %10s %10s %10s %8s %8s %8s\n", "model", "backend", "thr", "batch", "ms/call",
+              "cpu ms", "ms/image", "Mmac/im", "GFLOP/s", "/cpu-s");
 
   // The tracker frame's graphs, kept from the rows.
   std::unique_ptr<detector::GraphCpu> palm_cpu, lm_cpu2;
@@ -404,15 +412,17 @@ void run_detector(const Options& o, Sink& out, const E2eCosts& e2e) {
     costs.push_back({"tfjs-tflite", "node tfjs-tflite 1 thread (XNNPACK, WASM)", 1,
                      runner_ms["palm_detection_full"] + kHands * runner_ms["hand_landmark_full"],
                      runner_cpu_ms["palm_detection_full"] + kHands * runner_cpu_ms["hand_landmark_full"], true});
-  std::printf("  %-12s %3s %10s %10s %9s %8s\n", "backend", "thr", "ms/frame", "cpu ms", "frames/s", "GFLOP/s");
+  std::printf("  %-12s %3s %10s %10s %9s %8s %8s\n", "backend", "thr", "ms/frame", "cpu ms", "frames/s", "GFLOP/s",
+              "/cpu-s");
   for (const TrackerCost& t : costs) {
     const double gflops = 2.0 * double(frame_macs) / (t.ms * 1e-3) * 1e-9;
-    std::printf("  %-12s %3s %10.2f %10.2f %9.2f %8.2f%s\n", t.backend.c_str(), thr(t.threads).c_str(), t.ms, t.cpu_ms,
-                1e3 / t.ms, gflops, t.sum_of_parts ? "  (sum of its rows above)" : "");
+    const double per_cpu_s = 2.0 * double(frame_macs) / (t.cpu_ms * 1e-3) * 1e-9;
+    std::printf("  %-12s %3s %10.2f %10.2f %9.2f %8.2f %8.2f%s\n", t.backend.c_str(), thr(t.threads).c_str(), t.ms,
+                t.cpu_ms, 1e3 / t.ms, gflops, per_cpu_s, t.sum_of_parts ? "  (sum of its rows above)" : "");
     out.line({{"kind", "tracker_frame"}, {"backend", t.backend}, {"device", t.device},
               {"threads", t.threads > 0 ? nlohmann::json(t.threads) : nlohmann::json()},
               {"ms", t.ms}, {"cpu_ms", t.cpu_ms}, {"fps", 1e3 / t.ms}, {"macs", frame_macs},
-              {"gflops", gflops}, {"sum_of_parts", t.sum_of_parts}, {"repeats", b.repeats}});
+              {"gflops", gflops}, {"gflops_per_cpu_s", per_cpu_s}, {"sum_of_parts", t.sum_of_parts}, {"repeats", b.repeats}});
   }
 
   // --- Beside the HaPTIC network of this run ------------------------------------------------
