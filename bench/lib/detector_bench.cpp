@@ -108,6 +108,10 @@ struct Runner {
 std::optional<Runner> find_runner(std::string& why) {
   Runner r;
   r.node = env("HAPTIC_NODE");
+  if (!r.node.empty() && access(r.node.c_str(), X_OK) != 0) {
+    why = "HAPTIC_NODE=" + r.node + " is not an executable";
+    return std::nullopt;
+  }
   if (r.node.empty()) {
     std::istringstream path(env("PATH"));
     for (std::string d; std::getline(path, d, ':');)
