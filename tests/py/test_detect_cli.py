@@ -21,8 +21,8 @@ import tempfile
 import cv2
 import numpy as np
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-DATA = os.path.join(ROOT, "tests", "data", "hands")
+from hand_data import DATA, frames_folder, missing_models_status
+
 failures = []
 
 
@@ -36,12 +36,6 @@ def run(args, timeout=900):
     return subprocess.run(args, capture_output=True, text=True, timeout=timeout)
 
 
-def models_present():
-    d = os.environ.get("HAPTIC_MODELS") or os.path.join(os.path.expanduser("~"), ".cache", "haptic-vk", "models")
-    return all(os.path.exists(os.path.join(d, f"{m}.tflite"))
-               for m in ("palm_detection_full", "hand_landmark_full"))
-
-
 def landmarks(keypoints_json, track, frames):
     t = json.load(open(keypoints_json))["tracks"].get(track)
     out = np.full((frames, 21, 2), np.nan)
@@ -53,26 +47,14 @@ def landmarks(keypoints_json, track, frames):
     return out
 
 
-def frames_folder(video, n, folder):
-    os.makedirs(folder)
-    cap = cv2.VideoCapture(video)
-    for i in range(n):
-        ok, f = cap.read()
-        assert ok
-        cv2.imwrite(os.path.join(folder, f"{i:04d}.png"), f)
-
-
 def main():
     binary = os.environ.get("HAPTIC_BIN")
     if not binary or not os.path.exists(binary):
         print("SKIP: HAPTIC_BIN not set")
         return 77
-    if not models_present():
-        if os.environ.get("CI"):
-            print("FAIL: the MediaPipe models are missing (tools/fetch_models.sh)")
-            return 1
-        print("SKIP: the MediaPipe models are missing (tools/fetch_models.sh)")
-        return 77
+    status = missing_models_status()
+    if status is not None:
+        return status
     expected = json.load(open(os.path.join(DATA, "asl_hand_expected.json")))
     exp = np.array(expected["landmarks_px"])[:, :, :2]
     video = os.path.join(DATA, "asl_hand.mp4")

@@ -14,8 +14,8 @@ import tempfile
 import cv2
 import numpy as np
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-DATA = os.path.join(ROOT, "tests", "data", "hands")
+from hand_data import DATA, frames_folder, missing_models_status
+
 FRAMES = 10
 failures = []
 
@@ -30,33 +30,21 @@ def run(args, timeout=900):
     return subprocess.run(args, capture_output=True, text=True, timeout=timeout)
 
 
-def models_present():
-    d = os.environ.get("HAPTIC_MODELS") or os.path.join(os.path.expanduser("~"), ".cache", "haptic-vk", "models")
-    return all(os.path.exists(os.path.join(d, f"{m}.tflite")) for m in ("palm_detection_full", "hand_landmark_full"))
-
-
 def main():
     haptic = os.environ.get("HAPTIC_BIN")
     if not haptic or not os.path.exists(haptic):
         print("SKIP: HAPTIC_BIN not set")
         return 77
-    if not models_present():
-        if os.environ.get("CI"):
-            print("FAIL: the MediaPipe models are missing (tools/fetch_models.sh)")
-            return 1
-        print("SKIP: the MediaPipe models are missing (tools/fetch_models.sh)")
-        return 77
+    status = missing_models_status()
+    if status is not None:
+        return status
     with tempfile.TemporaryDirectory() as tmp:
         r = run([haptic, "demo", "--out", os.path.join(tmp, "demo"), "--frames", "2", "--no-videos",
                  "--backend", "cpu", "--quiet"])
         check(r.returncode == 0, f"demo makes the small weights ({r.stderr.strip()[-300:]})")
         weights = os.path.join(tmp, "demo", "inputs", "demo_weights.safetensors")
         clip = os.path.join(tmp, "asl")
-        os.makedirs(clip)
-        cap = cv2.VideoCapture(os.path.join(DATA, "asl_hand.mp4"))
-        for i in range(FRAMES):
-            ok, f = cap.read()
-            cv2.imwrite(os.path.join(clip, f"{i:04d}.png"), f)
+        frames_folder(os.path.join(DATA, "asl_hand.mp4"), FRAMES, clip)
         common = ["--weights", weights, "--backend", "cpu", "--no-videos", "--quiet"]
 
         out = os.path.join(tmp, "run")
