@@ -104,9 +104,23 @@ TEST(BatchManifest, Json) {
   EXPECT_EQ(m[1].where, "m.json: [1]");
 }
 
+// A video without boxes (alone on its line, "-" for its boxes, no "boxes" key) is kept with
+// empty boxes: the hand tracker finds them.
+TEST(BatchManifest, BoxesMayBeLeftOut) {
+  const auto m = parse_manifest("clip.mp4\nclip.mp4 - second\n", "m.txt", "/data");
+  ASSERT_EQ(m.size(), 2u);
+  EXPECT_EQ(m[0].video, "/data/clip.mp4");
+  EXPECT_TRUE(m[0].boxes.empty());
+  EXPECT_TRUE(m[1].boxes.empty());
+  EXPECT_EQ(m[1].name, "second");
+  const auto j = parse_manifest("[{\"video\": \"v.mp4\", \"name\": \"x\"}]", "m.json", "/data");
+  ASSERT_EQ(j.size(), 1u);
+  EXPECT_TRUE(j[0].boxes.empty());
+}
+
 TEST(BatchManifest, ErrorsNameTheLineAndField) {
   const auto text = [](const std::string& t) { return error_of([&] { parse_manifest(t, "m.txt", ""); }); };
-  EXPECT_NE(text("a.mp4 a.json\nonly_one_field\n").find("m.txt:2: expected `video boxes"), std::string::npos);
+  EXPECT_NE(text("a.mp4 a.json\na.mp4 a.json n 1\n").find("m.txt:2: expected `video [boxes|-]"), std::string::npos);
   EXPECT_NE(text("a.mp4 a.json n 1 2 3\n").find("m.txt:1: fx 'n' is not a number"), std::string::npos);  // 6 fields: no name
   EXPECT_NE(text("a.mp4 a.json 1 2 3\n").find("found 5"), std::string::npos);
   EXPECT_NE(text("a.mp4 a.json n 1e3 x 3 4\n").find("m.txt:1: fy 'x' is not a number"), std::string::npos);
@@ -119,7 +133,9 @@ TEST(BatchManifest, ErrorsNameTheLineAndField) {
   EXPECT_NE(text("a.mp4 a.json summary.json\n").find("batch report"), std::string::npos);
   EXPECT_NE(text("# nothing\n\n").find("m.txt: the manifest lists no videos"), std::string::npos);
   const auto json = [](const std::string& t) { return error_of([&] { parse_manifest(t, "m.json", ""); }); };
-  EXPECT_NE(json("[{\"video\": \"a\", \"boxes\": \"b\"}, {\"video\": \"c\"}]").find("m.json: [1]: missing \"boxes\""),
+  EXPECT_NE(json("[{\"video\": \"a\", \"boxes\": \"b\"}, {\"boxes\": \"c\"}]").find("m.json: [1]: missing \"video\""),
+            std::string::npos);
+  EXPECT_NE(json("[{\"video\": \"a\", \"boxes\": \"\"}]").find("\"boxes\" must be a non-empty string"),
             std::string::npos);
   EXPECT_NE(json("[{\"video\": \"a\", \"boxes\": \"b\", \"nmae\": \"x\"}]").find("unknown field \"nmae\""),
             std::string::npos);

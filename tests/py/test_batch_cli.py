@@ -239,7 +239,7 @@ def body(tmp):
     check(os.path.getmtime(os.path.join(A, "demo_input", ".done")) != before, "--force rewrote the folder")
     bad = os.path.join(tmp, "bad.txt")
     with open(bad, "w") as f:
-        f.write("demo1/inputs/demo_input.mp4 demo1/inputs/demo_boxes.json\nonly_a_video.mp4\n")
+        f.write("demo1/inputs/demo_input.mp4 demo1/inputs/demo_boxes.json\nonly_a_video.mp4 b.json x 1\n")
     r = run(["batch", "--out", os.path.join(tmp, "D"), "--manifest", bad, "--weights", weights])
     check(r.returncode != 0 and "bad.txt:2" in r.stderr, f"a bad manifest names its line: {r.stderr.strip()}")
     r = run(["batch", "--out", os.path.join(tmp, "D"), "--manifest", manifest, "--weights", weights, "--shard", "2/2"])
