@@ -2,7 +2,7 @@
 tracker runs first, its boxes and keypoints are kept in OUT/inputs/, the network runs on those
 boxes (the same numbers as a run given them with --boxes), `refine --run OUT` finds the
 keypoints by itself, a batch manifest line may leave the boxes out, and a video without hands
-is one clear error with no output folder. Real footage: the first frames of MediaPipe's ASL
+is one clear error with no output folder; the Vulkan backend too. Real footage: the first frames of MediaPipe's ASL
 video (tests/data/hands); the network is the demo's small random-weight model.
 """
 import json
@@ -60,6 +60,16 @@ def main():
               f"summary.json records the detection ({det})")
         check(summary.get("boxes") == os.path.join(os.path.abspath(out), "inputs", "boxes.json"),
               f"summary.json names the kept boxes where they are ({summary.get('boxes')})")
+
+        # The same on Vulkan (lavapipe here: the tracker's graphs ~30x slower, so 3 frames).
+        short = os.path.join(tmp, "asl3")
+        frames_folder(os.path.join(DATA, "asl_hand.mp4"), 3, short)
+        vk = os.path.join(tmp, "run_vk")
+        r = run([haptic, "run", "--video", short, "--out", vk, "--weights", weights, "--backend", "vulkan",
+                 "--window", "2", "--no-videos", "--quiet"])
+        check(r.returncode == 0 and os.path.exists(os.path.join(vk, "inputs", "keypoints.json")) and
+              os.path.exists(os.path.join(vk, "right.npz")),
+              f"run without --boxes on Vulkan detects and runs ({r.stderr.strip()[-300:]})")
 
         # The same boxes given explicitly give the same numbers.
         out2 = os.path.join(tmp, "run_given")
