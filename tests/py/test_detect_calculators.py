@@ -39,8 +39,8 @@ def tool():
         sys.exit(77)
     path = os.path.join(build, "tools", "detect_dump")
     if not os.path.exists(path):
-        print("SKIP: " + path + " not built")
-        sys.exit(77)
+        print("FAIL: " + path + " not built")
+        sys.exit(1)
     return path
 
 
