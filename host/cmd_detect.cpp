@@ -4,9 +4,11 @@
 #include "host/command.h"
 #include "host/backend_choice.h"
 #include "host/detect/detect_inputs.h"
+#include "host/run_folder.h"
 #include "model/io/array.h"
 
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <string>
 
@@ -36,7 +38,22 @@ struct Opts {
   bool no_videos = false, quiet = false;
 };
 
+// Before any model is loaded or frame decoded: --out must be a folder we can write in, or one
+// we can make (its nearest existing ancestor is probed, so nothing is created yet).
+void check_out(const std::string& out) {
+  namespace fs = std::filesystem;
+  if (out.empty()) throw InputError("--out: expected a folder, got an empty path");
+  std::error_code ec;
+  if (fs::exists(out, ec) && !fs::is_directory(out, ec))
+    throw InputError("--out " + out + ": exists and is not a folder");
+  fs::path dir = fs::absolute(out, ec);
+  while (!dir.empty() && !fs::exists(dir, ec) && dir != dir.parent_path()) dir = dir.parent_path();
+  if (!fs::is_directory(dir, ec)) throw InputError("--out " + out + ": " + dir.string() + " is not a folder");
+  probe_writable_folder(dir.string(), "--out " + out);
+}
+
 void run_detect(Opts o) {
+  check_out(o.out);
   resolve_backend(o.backend, o.device, o.quiet);
   auto models = detect::make_detector(o.det, o.backend, o.device);
   detect::DetectOptions opt;

@@ -9,6 +9,7 @@
 - MediaPipe's two-hands photo: two tracks, one per side, within hands_test.py's 20 px;
 - the files: boxes.json as `haptic run` reads it, keypoints.json as `haptic refine` reads it,
   detect.mp4 with every frame (none with --no-videos);
+- an --out that is a file or empty: refused before anything is loaded;
 - a models folder without the files: one error naming the file and the fetch command, no outputs.
 """
 import json
@@ -118,6 +119,14 @@ def main():
         # Each expected hand against the nearer of ours (upstream lists them in its own order).
         errs = [min(float(np.nanmax(np.abs(g - e))) for g in got) for e in exp_hands]
         check(max(errs) <= 20, f"both hands within hands_test.py's 20 px ({[round(e, 1) for e in errs]})")
+
+        # An unusable --out is refused before any model is loaded.
+        afile = os.path.join(tmp, "a_file")
+        open(afile, "w").close()
+        for bad, says in ((afile, "exists and is not a folder"), ("", "empty path")):
+            r = run([binary, "detect", "--video", short, "--out", bad, "--backend", "cpu"])
+            check(r.returncode == 1 and says in r.stderr and "backend" not in r.stderr,
+                  f"--out '{os.path.basename(bad)}' refused first ({r.stderr.strip()[-200:]})")
 
         # Models missing: one error naming the file and the fetch command, nothing written.
         empty = os.path.join(tmp, "no_models")
