@@ -58,6 +58,7 @@ void run_detect(Opts o) {
   auto models = detect::make_detector(o.det, o.backend, o.device);
   detect::DetectOptions opt;
   opt.tracker.max_hands = o.det.max_hands;
+  opt.palm_batch = o.det.palm_batch;
   opt.video = !o.no_videos;
   opt.quiet = o.quiet;
   const detect::DetectResult r = detect::detect_video(o.video, o.out, *models, opt);

@@ -340,6 +340,39 @@ TEST(DetectDrawing, BonesAndPixelsDrawn) {
   EXPECT_GT(cv::countNonZero(bgr.reshape(1) > 0), 200);
 }
 
+// Palm passes run ahead in batches (as on a GPU) give the same frames as one pass per frame:
+// the frames that need palm detection take their precomputed outputs, in fewer palm() calls.
+TEST(DetectVideo, PalmBatchesAheadGiveTheSameTracks) {
+  haptic::test::TempDir dir;
+  const std::string frames_dir = dir / "frames";
+  std::filesystem::create_directories(frames_dir);
+  for (int t = 0; t < 11; ++t) {  // one hand: palm detection runs on every frame
+    cv::Mat bgr;
+    cv::cvtColor(frame_of({{80.f + 4 * t, 120, 44, kRed}}), bgr, cv::COLOR_RGB2BGR);
+    char name[32];
+    std::snprintf(name, sizeof name, "/%03d.png", t);
+    ASSERT_TRUE(cv::imwrite(frames_dir + name, bgr));
+  }
+  DetectOptions opt;
+  opt.quiet = true;
+  opt.video = false;
+  opt.palm_batch = 1;
+  FakeModels one;
+  const DetectResult a = detect_video(frames_dir, dir / "a", one, opt);
+  opt.palm_batch = 4;
+  FakeModels four;
+  const DetectResult b = detect_video(frames_dir, dir / "b", four, opt);
+  EXPECT_EQ(one.palm_calls, 11);
+  EXPECT_EQ(four.palm_calls, 3);  // 4 + 4 + 3 frames
+  ASSERT_EQ(a.per_frame.size(), b.per_frame.size());
+  EXPECT_EQ(a.palm_frames, b.palm_frames);
+  for (size_t f = 0; f < a.per_frame.size(); ++f) {
+    ASSERT_EQ(a.per_frame[f].hands.size(), b.per_frame[f].hands.size()) << f;
+    for (size_t h = 0; h < a.per_frame[f].hands.size(); ++h)
+      EXPECT_EQ(a.per_frame[f].hands[h].pixels, b.per_frame[f].hands[h].pixels) << f;
+  }
+}
+
 TEST(DetectVideo, FolderOfFramesToBoxesKeypointsAndVideo) {
   // 12 frames: a right (red) hand throughout moving right, a left (blue) one that leaves for
   // frames 5-7 and comes back near where it was.

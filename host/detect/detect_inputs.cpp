@@ -10,6 +10,10 @@ void add_detect_options(CLI::App& c, DetectCli& o, const char* model_flag) {
   c.add_option("--max-hands", o.max_hands, "hands tracked at most (default 2)")->check(CLI::Range(1, 16));
   c.add_option(model_flag, o.model, "MediaPipe Hands models: full (default) or lite")
       ->check(CLI::IsMember({"full", "lite"}));
+  c.add_option("--palm-batch", o.palm_batch,
+               "frames whose palm detection runs in one call while it runs every frame (default: 8 "
+               "on a GPU, 1 on the CPU path and CPU Vulkan devices, where batching gains nothing)")
+      ->check(CLI::Range(1, 64));
   c.add_option("--detector-models", o.models_dir,
                "folder of the MediaPipe .tflite files (default: $HAPTIC_MODELS, else "
                "~/.cache/haptic-vk/models; tools/fetch_models.sh fills it)");
@@ -31,6 +35,7 @@ InputDetector::InputDetector(const DetectCli& o, const std::string& backend, int
 DetectedInputs InputDetector::detect(const std::string& video, const std::string& dir, bool quiet) {
   DetectOptions d;
   d.tracker.max_hands = opts_.max_hands;
+  d.palm_batch = opts_.palm_batch;
   d.video = false;
   d.quiet = quiet;
   DetectResult r;

@@ -18,6 +18,7 @@ struct DetectCli {
   std::string model = "full";  // MediaPipe model size: full or lite
   std::string models_dir;      // --detector-models
   int max_hands = 2;
+  int palm_batch = 0;          // frames per palm call (0: 8 on a GPU, 1 elsewhere)
 };
 
 // --max-hands, --detector-models and the model size (`model_flag`: "--model" for detect,

@@ -6,7 +6,10 @@
 #include "host/video_source.h"
 #include "model/io/array.h"
 
+#include <algorithm>
 #include <chrono>
+#include <deque>
+#include <stdexcept>
 #include <filesystem>
 
 namespace haptic::detect {
@@ -23,9 +26,38 @@ DetectResult detect_video(const std::string& video, const std::string& out_dir, 
   HandTracker tracker(models, opt.tracker);
   Progress progress("detect", src.frames(), opt.quiet);
   const auto t0 = std::chrono::steady_clock::now();
+  const int batch = std::max(1, opt.palm_batch > 0 ? opt.palm_batch : models.preferred_palm_batch());
+  constexpr size_t kPalmFloats = size_t(kPalmInput) * kPalmInput * 3;
+  std::deque<cv::Mat> ahead;         // frames read, not yet tracked
+  std::vector<PalmRaw> palms;        // palm outputs of the first palms.size() of them
+  std::vector<Letterbox> pads;
+  std::vector<float> inputs;
+  size_t used = 0;                   // of palms, consumed
   cv::Mat rgb;
-  while (src.next(rgb)) {  // VideoSource gives RGB, as the models want
-    FrameHands f = tracker.process(rgb);
+  bool more = true;
+  while (true) {
+    if (ahead.empty()) {
+      // VideoSource gives RGB, as the models want.
+      for (int k = 0; k < (tracker.wants_palm() ? batch : 1) && more; ++k)
+        if ((more = src.next(rgb))) ahead.push_back(rgb.clone());
+      if (ahead.empty()) break;
+      palms.clear(), pads.clear(), used = 0;
+      if (ahead.size() > 1) {  // one palm call for all of them
+        inputs.resize(ahead.size() * kPalmFloats);
+        for (size_t i = 0; i < ahead.size(); ++i)
+          pads.push_back(image_to_tensor(ahead[i], whole_image_roi(ahead[i].cols, ahead[i].rows), kPalmInput,
+                                         Border::Zero, inputs.data() + i * kPalmFloats));
+        palms = models.palm(inputs, static_cast<int>(ahead.size()));
+        if (palms.size() != ahead.size())
+          throw std::runtime_error("palm model returned " + std::to_string(palms.size()) + " results for " +
+                                   std::to_string(ahead.size()) + " images");
+      }
+    }
+    PalmAhead pa;
+    if (used < palms.size()) pa = {&palms[used], pads[used]};
+    ++used;
+    FrameHands f = tracker.process(ahead.front(), pa);
+    ahead.pop_front();
     res.palm_frames += f.palm_ran;
     res.hand_frames += static_cast<int64_t>(f.hands.size());
     f.palms.clear();  // not needed afterwards; a long video would keep them all

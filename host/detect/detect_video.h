@@ -13,6 +13,11 @@ namespace haptic::detect {
 
 struct DetectOptions {
   TrackerOptions tracker;
+  // Frames whose palm passes run in one call while the tracker keeps asking for palm detection
+  // (fewer hands than max_hands: every frame with one hand in view). Worth it where a batch
+  // costs less per image than one image (a GPU); a frame that turns out not to need its pass
+  // wastes it. 0: the models' preference (HandModels::preferred_palm_batch).
+  int palm_batch = 0;
   bool video = true;   // write detect.mp4
   bool quiet = false;  // no progress line
 };

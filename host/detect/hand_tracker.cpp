@@ -23,22 +23,25 @@ HandTracker::HandTracker(HandModels& models, TrackerOptions opt) : models_(model
                                 std::to_string(opt_.max_hands));
 }
 
-FrameHands HandTracker::process(const cv::Mat& rgb) {
+FrameHands HandTracker::process(const cv::Mat& rgb, PalmAhead ahead) {
   const int W = rgb.cols, H = rgb.rows;
   FrameHands out;
   std::vector<NormRect> palm_rects;
-  if (static_cast<int>(prev_.size()) < opt_.max_hands) {
-    constexpr size_t kPalmFloats = size_t(kPalmInput) * kPalmInput * 3;
-    palm_input_.resize(kPalmFloats);
-    const Letterbox pad =
-        image_to_tensor(rgb, whole_image_roi(W, H), kPalmInput, Border::Zero, palm_input_.data());
-    std::vector<PalmRaw> raw = models_.palm(palm_input_, 1);
-    if (raw.size() != 1)
-      throw std::runtime_error("palm model returned " + std::to_string(raw.size()) +
-                               " results for 1 image");
+  if (wants_palm()) {
+    std::vector<PalmRaw> raw;
+    Letterbox pad = ahead.pad;
+    if (!ahead.raw) {
+      constexpr size_t kPalmFloats = size_t(kPalmInput) * kPalmInput * 3;
+      palm_input_.resize(kPalmFloats);
+      pad = image_to_tensor(rgb, whole_image_roi(W, H), kPalmInput, Border::Zero, palm_input_.data());
+      raw = models_.palm(palm_input_, 1);
+      if (raw.size() != 1)
+        throw std::runtime_error("palm model returned " + std::to_string(raw.size()) +
+                                 " results for 1 image");
+    }
     PalmOptions po;
     po.min_score = opt_.min_detection;
-    out.palms = palm_detections(raw[0], pad, po);
+    out.palms = palm_detections(ahead.raw ? *ahead.raw : raw[0], pad, po);
     out.palm_ran = true;
     // ClipDetectionVectorSizeCalculator: the first num_hands, which NMS ordered best first.
     for (size_t i = 0; i < out.palms.size() && static_cast<int>(i) < opt_.max_hands; ++i)

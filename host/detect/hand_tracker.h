@@ -49,12 +49,23 @@ struct FrameHands {
   std::vector<PalmDetection> palms;  // this frame's palm detections (all, best first) when it ran
 };
 
+// A frame's palm outputs computed ahead of HandTracker::process (with the letterbox of its
+// input), by a caller that ran several frames' palm passes in one call.
+struct PalmAhead {
+  const PalmRaw* raw = nullptr;
+  Letterbox pad;
+};
+
 class HandTracker {
  public:
   HandTracker(HandModels& models, TrackerOptions opt = {});
   // One frame: 8-bit RGB (CV_8UC3), every frame of a video the same size. Calls models.palm()
-  // at most once and models.landmarks() at most once.
-  FrameHands process(const cv::Mat& rgb);
+  // at most once and models.landmarks() at most once. `palm`: this frame's palm outputs when a
+  // caller ran the palm model ahead for several frames in one call (detect_video does); used
+  // only when the frame needs palm detection, in place of calling the model.
+  FrameHands process(const cv::Mat& rgb, PalmAhead palm = {});
+  // Whether the next frame will run palm detection (fewer hands tracked than max_hands).
+  bool wants_palm() const { return static_cast<int>(prev_.size()) < opt_.max_hands; }
   int frames_processed() const { return frame_; }
 
  private:

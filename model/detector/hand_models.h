@@ -31,6 +31,9 @@ class HandModels {
   virtual std::vector<PalmRaw> palm(std::span<const float> images, int n) = 0;
   // n crops, each 224x224x3 RGB in [0,1], NHWC contiguous
   virtual std::vector<LandmarkRaw> landmarks(std::span<const float> crops, int n) = 0;
+  // Images per palm() call worth running together: 1 where a batch costs as much per image as
+  // single calls (the CPU path, CPU Vulkan devices), more on a GPU.
+  virtual int preferred_palm_batch() const { return 1; }
 };
 
 }  // namespace haptic::detect

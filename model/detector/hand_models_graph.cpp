@@ -93,6 +93,8 @@ class GraphHandModels : public HandModels {
     if (o.backend == GraphBackend::Vulkan) {
       dev_ = std::make_unique<ops::Device>(o.device);
       device_name_ = dev_->ctx().info().name;
+      // A GPU runs several palm images in about the time of one; a CPU device does not.
+      palm_ahead_ = dev_->ctx().info().type == "cpu" ? 1 : 8;
     } else {
       device_name_ = "cpu (" + ref::gemm_description() + ")";
     }
@@ -106,7 +108,7 @@ class GraphHandModels : public HandModels {
     lm_presence_ = output_slot(lm, "Identity_1", 1);
     lm_handed_ = output_slot(lm, "Identity_2", 1);
     lm_world_ = output_slot(lm, "Identity_3", 63);
-    palm_ = std::make_unique<Graph>(std::move(palm), o.backend, dev_.get(), o.palm_batch);
+    palm_ = std::make_unique<Graph>(std::move(palm), o.backend, dev_.get(), std::max(o.palm_batch, palm_ahead_));
     lm_ = std::make_unique<Graph>(std::move(lm), o.backend, dev_.get(), o.landmark_batch);
   }
 
@@ -137,6 +139,7 @@ class GraphHandModels : public HandModels {
   }
 
   const std::string& device_name() const { return device_name_; }
+  int preferred_palm_batch() const override { return palm_ahead_; }
 
  private:
   static void check_size(std::span<const float> x, int n, size_t per, const char* what) {
@@ -147,6 +150,7 @@ class GraphHandModels : public HandModels {
 
   std::unique_ptr<ops::Device> dev_;  // before the graphs, which use it
   std::string device_name_;
+  int palm_ahead_ = 1;
   std::unique_ptr<Graph> palm_, lm_;
   std::vector<std::vector<float>> out_;
   int palm_boxes_ = 0, palm_scores_ = 0, lm_xyz_ = 0, lm_presence_ = 0, lm_handed_ = 0, lm_world_ = 0;

@@ -6,6 +6,7 @@
   independent runner to ~1e-5 relative, but the crop warp (OpenCV's, as MediaPipe's) samples at
   1/32 px, so a 1e-5 change in a frame's landmarks can move the next frame's crop by a sampling
   step; tracking carries that forward (measured: 0.06-1.1 px on a 170 px hand over 8 frames);
+- palm passes batched ahead (`--palm-batch 4`) give the same landmarks as single calls;
 - MediaPipe's two-hands photo: two tracks, one per side, within hands_test.py's 20 px;
 - the files: boxes.json as `haptic run` reads it, keypoints.json as `haptic refine` reads it,
   detect.mp4 with every frame (none with --no-videos);
@@ -97,6 +98,13 @@ def main():
             check(r.returncode == 0, f"detect --backend {be} on 8 frames runs ({r.stderr.strip()[-400:]})")
             check(not os.path.exists(os.path.join(o, "detect.mp4")), f"--no-videos writes no video ({be})")
             outs[be] = landmarks(os.path.join(o, "keypoints.json"), "right", 8)
+        # Palm passes batched ahead (as on a GPU): the same landmarks, bit for bit, on each backend.
+        for be in ("cpu", "vulkan"):
+            o = os.path.join(tmp, "short_batched_" + be)
+            r = run([binary, "detect", "--video", short, "--out", o, "--backend", be, "--palm-batch", "4",
+                     "--no-videos", "--quiet"])
+            same = r.returncode == 0 and np.array_equal(landmarks(os.path.join(o, "keypoints.json"), "right", 8), outs[be])
+            check(same, f"--palm-batch 4 gives the same landmarks as single palm calls on {be} ({r.stderr.strip()[-200:]})")
         diff = np.abs(outs["vulkan"] - outs["cpu"])
         size = np.ptp(outs["cpu"], axis=1).max(axis=1)  # each frame's hand size, px
         worst = float(np.nanmax(diff.max(axis=(1, 2)) / size))
