@@ -64,7 +64,7 @@ void run_detect(Opts o) {
   const detect::DetectResult r = detect::detect_video(o.video, o.out, *models, opt);
   std::printf("%lld frames, palm detection on %lld, %lld hands found in %d tracks, %.1f ms/frame on %s\n",
               (long long)r.frames, (long long)r.palm_frames, (long long)r.hand_frames, r.tracks,
-              r.track_ms / double(r.frames), detect::hand_models_device(*models).c_str());
+              r.track_ms / double(r.frames), models->device_name().c_str());
   for (const detect::SideTrack& t : r.sides) {
     int n = 0;
     for (const auto& b : t.boxes) n += b.has_value();

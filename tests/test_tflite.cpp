@@ -1,6 +1,7 @@
 // The TFLite reader: the four MediaPipe Hands models as DETECTOR.md measured them (operator
 // counts, inputs, outputs, float16 weights), small built models read back field by field, and
 // hostile files refused with an InputError that names the file and what is wrong.
+#include "model/io/detector_models.h"
 #include "model/io/tflite.h"
 #include "tests/testutil.h"
 #include "tests/tflite_builder.h"
@@ -19,11 +20,8 @@ namespace {
 using tflite::OpType;
 namespace fs = std::filesystem;
 
-fs::path models_dir() {
-  if (const char* d = std::getenv("HAPTIC_MODELS"); d && *d) return d;
-  const char* home = std::getenv("HOME");
-  return fs::path(home ? home : "/root") / ".cache" / "haptic-vk" / "models";
-}
+// The folder the program itself reads the models from (model/io/detector_models.h).
+fs::path models_dir() { return detector_models_dir(); }
 
 // The models come from tools/fetch_models.sh (setup.sh runs it). Locally a missing file skips
 // with the command to run; in CI it fails.

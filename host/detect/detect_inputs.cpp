@@ -30,7 +30,7 @@ std::unique_ptr<HandModels> make_detector(const DetectCli& o, const std::string&
 }
 
 InputDetector::InputDetector(const DetectCli& o, const std::string& backend, int device)
-    : opts_(o), models_(make_detector(o, backend, device)), device_(hand_models_device(*models_)) {}
+    : opts_(o), models_(make_detector(o, backend, device)), device_(models_->device_name()) {}
 
 DetectedInputs InputDetector::detect(const std::string& video, const std::string& dir, bool quiet) {
   DetectOptions d;

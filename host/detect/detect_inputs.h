@@ -40,7 +40,6 @@ class InputDetector {
  public:
   InputDetector(const DetectCli& o, const std::string& backend, int device);
   DetectedInputs detect(const std::string& video, const std::string& dir, bool quiet);
-  const std::string& device_name() const { return device_; }
 
  private:
   DetectCli opts_;

@@ -45,8 +45,7 @@ DetectResult detect_video(const std::string& video, const std::string& out_dir, 
       if (ahead.size() > 1) {  // one palm call for all of them
         inputs.resize(ahead.size() * kPalmFloats);
         for (size_t i = 0; i < ahead.size(); ++i)
-          pads.push_back(image_to_tensor(ahead[i], whole_image_roi(ahead[i].cols, ahead[i].rows), kPalmInput,
-                                         Border::Zero, inputs.data() + i * kPalmFloats));
+          pads.push_back(palm_tensor(ahead[i], inputs.data() + i * kPalmFloats));
         palms = models.palm(inputs, static_cast<int>(ahead.size()));
         if (palms.size() != ahead.size())
           throw std::runtime_error("palm model returned " + std::to_string(palms.size()) + " results for " +

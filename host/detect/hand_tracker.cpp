@@ -17,6 +17,10 @@ bool usable(const NormRect& r) {
 
 }  // namespace
 
+Letterbox palm_tensor(const cv::Mat& rgb, float* out) {
+  return image_to_tensor(rgb, whole_image_roi(rgb.cols, rgb.rows), kPalmInput, Border::Zero, out);
+}
+
 HandTracker::HandTracker(HandModels& models, TrackerOptions opt) : models_(models), opt_(opt) {
   if (opt_.max_hands < 1)
     throw std::invalid_argument("HandTracker: max_hands must be at least 1, got " +
@@ -33,7 +37,7 @@ FrameHands HandTracker::process(const cv::Mat& rgb, PalmAhead ahead) {
     if (!ahead.raw) {
       constexpr size_t kPalmFloats = size_t(kPalmInput) * kPalmInput * 3;
       palm_input_.resize(kPalmFloats);
-      pad = image_to_tensor(rgb, whole_image_roi(W, H), kPalmInput, Border::Zero, palm_input_.data());
+      pad = palm_tensor(rgb, palm_input_.data());
       raw = models_.palm(palm_input_, 1);
       if (raw.size() != 1)
         throw std::runtime_error("palm model returned " + std::to_string(raw.size()) +

@@ -49,6 +49,10 @@ struct FrameHands {
   std::vector<PalmDetection> palms;  // this frame's palm detections (all, best first) when it ran
 };
 
+// The palm model's input for a frame: the whole image letterboxed to 192x192, zero border
+// (kPalmInput² x 3 floats at `out`); returns the letterbox to undo on the detections.
+Letterbox palm_tensor(const cv::Mat& rgb, float* out);
+
 // A frame's palm outputs computed ahead of HandTracker::process (with the letterbox of its
 // input), by a caller that ran several frames' palm passes in one call.
 struct PalmAhead {

@@ -5,6 +5,7 @@
 // only runs the networks.
 #include <array>
 #include <span>
+#include <string>
 #include <vector>
 
 namespace haptic::detect {
@@ -34,6 +35,8 @@ class HandModels {
   // Images per palm() call worth running together: 1 where a batch costs as much per image as
   // single calls (the CPU path, CPU Vulkan devices), more on a GPU.
   virtual int preferred_palm_batch() const { return 1; }
+  // Where the networks run, for messages and summary.json.
+  virtual std::string device_name() const { return "unnamed models"; }
 };
 
 }  // namespace haptic::detect

@@ -24,7 +24,7 @@ constexpr size_t kAnchors = 2016, kCoords = 18;
 class Graph {
  public:
   Graph(tflite::Model m, GraphBackend b, ops::Device* dev, int batch)
-      : model_(std::move(m)), backend_(b), dev_(dev), batch_(std::max(batch, 1)) {
+      : model_(std::move(m)), dev_(dev), batch_(std::max(batch, 1)) {
     if (b == GraphBackend::Cpu) cpu_ = std::make_unique<detector::GraphCpu>(model_, batch_);
   }
 
@@ -45,7 +45,6 @@ class Graph {
       done += k;
     }
   }
-  const tflite::Model& model() const { return model_; }
 
  private:
   static void append(std::vector<float>& v, std::span<const float> s) {
@@ -58,7 +57,6 @@ class Graph {
   }
 
   tflite::Model model_;
-  GraphBackend backend_;
   ops::Device* dev_;
   int batch_;
   std::unique_ptr<detector::GraphCpu> cpu_;
@@ -138,7 +136,7 @@ class GraphHandModels : public HandModels {
     return r;
   }
 
-  const std::string& device_name() const { return device_name_; }
+  std::string device_name() const override { return device_name_; }
   int preferred_palm_batch() const override { return palm_ahead_; }
 
  private:
@@ -160,11 +158,6 @@ class GraphHandModels : public HandModels {
 
 std::unique_ptr<HandModels> make_hand_models(const HandModelsOptions& o) {
   return std::make_unique<GraphHandModels>(o);
-}
-
-std::string hand_models_device(const HandModels& m) {
-  if (const auto* g = dynamic_cast<const GraphHandModels*>(&m)) return g->device_name();
-  return "?";
 }
 
 }  // namespace haptic::detect

@@ -26,7 +26,4 @@ struct HandModelsOptions {
 // the published one, and for an unknown model name.
 std::unique_ptr<HandModels> make_hand_models(const HandModelsOptions& o);
 
-// The device the models run on, for messages: "cpu (...)" or the Vulkan device's name.
-std::string hand_models_device(const HandModels& m);
-
 }  // namespace haptic::detect
