@@ -151,6 +151,18 @@ class Planner {
     p_.tensors[size_t(o)].producer = int(p_.steps.size());
   }
 
+  // CONV_2D and DEPTHWISE_CONV_2D: the NHWC input, the float filter and the optional bias;
+  // returns the filter's shape for the op's own checks.
+  const std::vector<int32_t>& filtered_input(Step& s, const tflite::Op& op) {
+    const int x = activation_input(op, 0, "input");
+    s.weights = const_input(op, 1, "filter");
+    s.bias = const_input(op, 2, "bias", true);
+    s.inputs = {x};
+    s.in = nhwc_of(x, "input");
+    expect_float_const(s.weights, "filter");
+    return t(s.weights).shape;
+  }
+
   ref::Nhwc nhwc_of(int i, const char* role) {
     const auto& d = t(i).shape;
     if (d.size() != 4) fail(std::string(role) + " " + tname(i) + ": expected 4 dimensions (NHWC)");
@@ -184,13 +196,7 @@ class Planner {
     s.type = op.type;
     switch (op.type) {
       case OpType::Conv2D: {
-        const int x = activation_input(op, 0, "input");
-        s.weights = const_input(op, 1, "filter");
-        s.bias = const_input(op, 2, "bias", true);
-        s.inputs = {x};
-        s.in = nhwc_of(x, "input");
-        const auto& f = t(s.weights).shape;
-        expect_float_const(s.weights, "filter");
+        const auto& f = filtered_input(s, op);
         if (f.size() != 4 || f[3] != s.in.c || f[0] < 1 || f[1] < 1 || f[2] < 1)
           fail("filter " + tname(s.weights) + ": expected (O, KH, KW, " + std::to_string(s.in.c) + ")");
         plan_window(s, op, f[1], f[2], f[0]);
@@ -200,13 +206,7 @@ class Planner {
         break;
       }
       case OpType::DepthwiseConv2D: {
-        const int x = activation_input(op, 0, "input");
-        s.weights = const_input(op, 1, "filter");
-        s.bias = const_input(op, 2, "bias", true);
-        s.inputs = {x};
-        s.in = nhwc_of(x, "input");
-        const auto& f = t(s.weights).shape;
-        expect_float_const(s.weights, "filter");
+        const auto& f = filtered_input(s, op);
         // TFLite's kernel takes the multiplier from the shapes (filter channels / input
         // channels), not from the option (0 in some converters' files): only 1 is supported.
         if (f.size() != 4 || f[0] != 1 || f[3] != s.in.c || f[1] < 1 || f[2] < 1)
