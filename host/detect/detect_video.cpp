@@ -20,7 +20,9 @@ DetectResult detect_video(const std::string& video, const std::string& out_dir, 
   VideoSource src(video);
   std::error_code ec;
   fs::create_directories(out_dir, ec);
-  if (!fs::is_directory(out_dir)) throw InputError("--out " + out_dir + ": cannot create the output folder");
+  if (!fs::is_directory(out_dir))
+    throw InputError("--out " + out_dir + ": cannot create the output folder" +
+                     (ec ? " (" + ec.message() + ")" : std::string()));
 
   DetectResult res;
   HandTracker tracker(models, opt.tracker);
