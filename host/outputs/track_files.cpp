@@ -71,8 +71,8 @@ void check_track_result(const TrackResult& t, const std::string& where) {
                                   std::to_string(f) + ", expected 0.." + std::to_string(t.V - 1));
 }
 
-void write_track_npz(const std::string& path, const TrackResult& t) {
-  check_track_result(t, path);
+ArrayMap track_npz_arrays(const TrackResult& t, const std::string& where) {
+  check_track_result(t, where);
   const int64_t T = t.frames, V = t.V, K = t.K, F = static_cast<int64_t>(t.faces.size() / 3);
   ArrayMap a;
   a["valid"] = Array::boolean({T}, std::vector<bool>(t.valid.begin(), t.valid.end()));
@@ -93,7 +93,15 @@ void write_track_npz(const std::string& path, const TrackResult& t) {
   a["keypoints_2d"] = Array::f32({T, K, 2}, t.keypoints_2d);
   a["faces"] = Array::i64({F, 3}, t.faces);
   a["intrinsics"] = Array::f32({4}, {t.intr.fx, t.intr.fy, t.intr.cx, t.intr.cy});
-  write_npz(path, a, /*compress=*/true, {{"side", t.left ? "left" : "right"}});
+  return a;
+}
+
+std::map<std::string, std::string> track_npz_strings(const TrackResult& t) {
+  return {{"side", t.left ? "left" : "right"}};
+}
+
+void write_track_npz(const std::string& path, const TrackResult& t) {
+  write_npz(path, track_npz_arrays(t, path), /*compress=*/true, track_npz_strings(t));
 }
 
 nlohmann::ordered_json track_json(const TrackResult& t, bool include_vertices) {

@@ -15,9 +15,11 @@
 // Vertices are left out by default: they are 778 points a frame (about 20 kB of text each) and
 // the npz has them exactly; `include_vertices` puts them in.
 #include "host/outputs/track_result.h"
+#include "model/io/array.h"
 
 #include <nlohmann/json.hpp>
 
+#include <map>
 #include <string>
 
 namespace haptic {
@@ -26,6 +28,10 @@ namespace haptic {
 // with frames, V and K (a bug in whoever filled the result, not a user error).
 void check_track_result(const TrackResult& t, const std::string& where);
 
+// The npz's arrays and its string members ("side"), the one definition of the file's keys and
+// dtypes: the Python module returns exactly these. `where` names the track in errors.
+ArrayMap track_npz_arrays(const TrackResult& t, const std::string& where);
+std::map<std::string, std::string> track_npz_strings(const TrackResult& t);
 void write_track_npz(const std::string& path, const TrackResult& t);
 
 nlohmann::ordered_json track_json(const TrackResult& t, bool include_vertices = false);
