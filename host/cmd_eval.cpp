@@ -22,7 +22,11 @@ const char* kFooter = R"(Inputs:
           'keypoints_2d' (T,21,2)) or a run folder: every <track>.npz in it.
   --gt    an npz with 'joints' (T,21,3) in camera space, metres; optional 'valid' (T,);
           optional 'keypoints_2d' (T,21,2 or 3 with a confidence) and 'boxes' (T,4) x1,y1,x2,y2
-          for PCK; or a folder of <track>.npz matched to the predictions by track id.
+          for PCK; optional world joints for W-MPJPE: 'world_joints' (T,21,3) metres, or
+          'cam_T_world' (T,4,4) world -> camera (x_cam = R x_world + t) that moves 'joints' into
+          the world; or a folder of <track>.npz matched to the predictions by track id.
+          The prediction's world joints: its 'world_joints' (every `haptic run` since issue 18),
+          else its 'cam_T_world' with 'joints'.
 Metrics, per clip of --clip frames, over frames valid in both files:
   GA-MPJPE  mean joint error after one similarity (scale, rotation, translation; Umeyama)
             fitted on all joints of all frames of the clip;
@@ -30,6 +34,8 @@ Metrics, per clip of --clip frames, over frames valid in both files:
   PA-MPJPE  per frame, after a similarity fitted on that frame;
   ACC-NORM  mean |a_pred - a_true|, a = x[t-1] - 2x[t] + x[t+1] (per frame squared) on the
             GA-aligned prediction, over frames t whose three frames are all valid;
+  W-MPJPE   the GA-MPJPE of the world-frame joints: one similarity fitted on all world joints
+            of the clip, then the mean joint error (only when both files give world joints);
   PCK@a     fraction of labelled 2D keypoints closer than a * the longest side of the ground-
             truth box (only when the ground truth has keypoints_2d and boxes).
 Clips: a sequence shorter than --clip frames is one clip; the last clip holds the remaining
@@ -50,7 +56,7 @@ double unit_scale(const std::string& units) {
 
 nlohmann::ordered_json metric_json(const hm::Summary& s) {
   nlohmann::ordered_json j = nlohmann::ordered_json::object();
-  for (const auto& name : hm::metric_order(true)) {
+  for (const auto& name : hm::metric_order(true, true)) {
     auto it = s.means.find(name);
     if (it == s.means.end()) continue;
     j[name] = it->second ? nlohmann::ordered_json(*it->second) : nlohmann::ordered_json(nullptr);
@@ -65,9 +71,9 @@ std::string cell(const std::optional<double>& v, bool fraction) {
   return buf;
 }
 
-void print_table(const std::vector<std::pair<std::string, hm::Summary>>& rows, bool with_pck,
+void print_table(const std::vector<std::pair<std::string, hm::Summary>>& rows, bool with_pck, bool with_world,
                  const std::string& units) {
-  const std::vector<std::string> names = hm::metric_order(with_pck);
+  const std::vector<std::string> names = hm::metric_order(with_pck, with_world);
   size_t id_width = 7;
   for (const auto& [id, s] : rows) id_width = std::max(id_width, id.size());
   std::printf("%-*s %6s %8s", int(id_width), "track", "clips", "skipped");
@@ -93,20 +99,23 @@ void run_eval(const std::string& pred, const std::string& gt, int64_t clip, cons
     const hm::TrackData d = hm::load_track(pair);
     tracks.emplace_back(pair.id, hm::evaluate_track(d.pred, d.gt, {.clip_length = clip},
                                                     d.pred_2d ? &*d.pred_2d : nullptr,
-                                                    d.gt_2d ? &*d.gt_2d : nullptr));
+                                                    d.gt_2d ? &*d.gt_2d : nullptr,
+                                                    d.pred_world ? &*d.pred_world : nullptr,
+                                                    d.gt_world ? &*d.gt_world : nullptr));
   }
 
   std::vector<const hm::TrackMetrics*> all;
   std::vector<std::pair<std::string, hm::Summary>> rows;
-  bool with_pck = false;
+  bool with_pck = false, with_world = false;
   for (const auto& [id, m] : tracks) {
     all.push_back(&m);
     rows.emplace_back(id, hm::summarize({&m}, scale));
     with_pck = with_pck || m.has_pck;
+    with_world = with_world || m.has_world;
   }
   const hm::Summary overall = hm::summarize(all, scale);
   rows.emplace_back("overall", overall);
-  print_table(rows, with_pck, units);
+  print_table(rows, with_pck, with_world, units);
 
   if (json_path.empty()) return;
   nlohmann::ordered_json j;

@@ -1,5 +1,6 @@
 // `haptic refine`: the paper's test-time optimisation of `haptic run` tracks against given 2D
 // keypoints (issue 6), with Ceres, or AdamW as the paper did, and the same output files.
+#include "host/camera/world_frame.h"
 #include "host/command.h"
 #include "host/outputs/glb_writer.h"
 #include "host/outputs/side_view.h"
@@ -212,10 +213,11 @@ void run_refine(Opts o) {
     write_track_json(base + ".json", t);
     write_track_glb(base + ".glb", t, fps);
     if (o.videos) write_side_video(base + "_side.mp4", t, 640, 480, fps, int(i));
+    if (o.videos && track_camera_moves(t)) write_world_side_video(base + "_world_side.mp4", t, 640, 480, fps, int(i));
   }
   nlohmann::json s;
   if (run.summary.is_object())
-    for (const char* key : {"device", "backend", "video", "boxes", "frames", "uplift", "intrinsics", "weights", "hand_model", "demo"})
+    for (const char* key : {"device", "backend", "video", "boxes", "frames", "uplift", "intrinsics", "weights", "hand_model", "demo", "camera"})
       if (run.summary.contains(key)) s[key] = run.summary[key];
   s["hand_model"] = model.source;
   s["tracks"] = nlohmann::json::array();

@@ -29,6 +29,7 @@ const Command kRun("run", [](CLI::App& app) {
     RunOptions opts = to_run_options(*o);
     RunOutputFolder folder(opts.out, opts.force);
     resolve_run_backend(*o);
+    if (!opts.camera.poses.empty()) check_readable(opts.camera.poses, "--camera-poses");
     if (opts.boxes.empty()) {
       // The tracker runs for minutes on a long video: a weight file that cannot be read is
       // found before it, not after.

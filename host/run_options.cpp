@@ -32,6 +32,24 @@ void add_run_options(CLI::App& c, RunCli& o, bool inputs) {
     c.add_option("--out", o.out, "output folder; made whole at the end (a non-empty folder that holds no "
                                  "earlier run is refused unless --force)")
         ->required();
+    c.add_option("--camera-poses", o.camera_poses,
+                 "the camera's pose per frame, the world frame of world_* outputs, in metres (default: none, "
+                 "the identity: world = camera): TUM RGB-D text `t tx ty tz qx qy qz qw` (camera in the world), "
+                 "COLMAP images.txt (world -> camera; NAME matched to the folder's image names, or by the "
+                 "number in it, 1-based as ffmpeg writes frames), or JSON [4x4 world -> camera per frame, "
+                 "null for a gap]; gaps are filled (slerp + linear) and marked in summary.json");
+    c.add_option("--camera-poses-format", o.camera_poses_format,
+                 "auto (default: .json -> json, images.txt or a COLMAP header -> colmap, else tum), tum, colmap, json")
+        ->check(CLI::IsMember({"auto", "tum", "colmap", "json"}));
+    c.add_option("--camera-poses-match", o.camera_poses_match,
+                 "TUM lines to frames: index (default: one line per frame, in order) or time (frame f at "
+                 "t0 + f/fps, t0 the first timestamp; the nearest pose within half a frame, other frames "
+                 "are gaps)")
+        ->check(CLI::IsMember({"index", "time"}));
+    c.add_option("--camera-poses-scale", o.camera_poses_scale,
+                 "metres per unit of the pose file's translations (default 1: the file is in metres; a "
+                 "COLMAP model's scale is arbitrary)")
+        ->check(finite_number(true, "metres per unit"));
     c.add_flag("--force", o.force, "replace a non-empty --out that holds no earlier run's outputs (default: refuse)");
   }
   c.add_option("--mano", o.mano, "hand model: MANO_RIGHT.pkl, or safetensors/npz with mano.* "
@@ -99,6 +117,13 @@ RunOptions to_run_options(const RunCli& o) {
   r.video_size = o.video_size;
   r.skip_bad_images = o.skip_bad_images;
   r.force = o.force;
+  r.camera.poses = o.camera_poses;
+  r.camera.file.format = o.camera_poses_format == "tum"      ? PoseFormat::Tum
+                         : o.camera_poses_format == "colmap" ? PoseFormat::Colmap
+                         : o.camera_poses_format == "json"   ? PoseFormat::Json
+                                                             : PoseFormat::Auto;
+  r.camera.file.tum_match = o.camera_poses_match == "time" ? TumMatch::Time : TumMatch::Index;
+  r.camera.file.scale = o.camera_poses_scale;
   return r;
 }
 

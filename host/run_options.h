@@ -23,6 +23,9 @@ struct RunCli {
   int video_size = 1280;
   bool quiet = false, no_videos = false, f16 = false, force = false, skip_bad_images = false;
   detect::DetectCli detector;  // without --boxes: the hand tracker's options
+  // --camera-poses (run only): the camera's per-frame poses, the world frame of the outputs.
+  std::string camera_poses, camera_poses_format = "auto", camera_poses_match = "index";
+  double camera_poses_scale = 1.0;
 };
 
 // The gap rule and the defaults, for --help (README "Boxes, gaps and defaults" says the same).

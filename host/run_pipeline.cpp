@@ -1,6 +1,7 @@
 #include "host/run_pipeline.h"
 
 #include "host/boxes_file.h"
+#include "host/camera/world_frame.h"
 #include "host/outputs/glb_writer.h"
 #include "host/outputs/overlay_stream.h"
 #include "host/outputs/overlay_video.h"
@@ -130,7 +131,33 @@ VideoPlan plan_video(const RunOptions& opts, const ModelConfig& c, const VideoSo
                      std::to_string(n) + " frames");
   p.windows = make_windows(n, p.T);
   p.refs = write_back(p.windows, n);
+  p.camera = resolve_camera(opts, p, video);
   return p;
+}
+
+CameraTrajectory resolve_camera(const RunOptions& opts, const VideoPlan& plan, const VideoSource& video) {
+  const CameraInput& in = opts.camera;
+  CameraTrajectory c;
+  std::string where;
+  if (in.provider) {
+    c = in.provider(plan, opts);
+    where = "camera trajectory (" + c.source + (c.file.empty() ? "" : ", " + c.file) + ")";
+  } else if (!in.poses.empty()) {
+    c = read_camera_poses(in.poses, {plan.frames, plan.fps, video.images()}, in.file);
+    where = "--camera-poses " + in.poses;
+  } else {
+    return identity_trajectory(plan.frames);
+  }
+  check_camera_trajectory(c, plan.frames, where);
+  if (!opts.quiet) {
+    int64_t filled = 0;
+    for (unsigned char x : c.filled) filled += x;
+    if (filled)
+      std::fprintf(stderr, "haptic: note: %s: %lld of %lld frames had no camera pose and were filled in "
+                   "(slerp and linear between the nearest given poses; marked in summary.json)\n",
+                   where.c_str(), (long long)filled, (long long)plan.frames);
+  }
+  return c;
 }
 
 WindowProducer::WindowProducer(const VideoPlan& plan, VideoSource& video, const std::string& video_path)
@@ -275,6 +302,8 @@ std::vector<TrackResult> assemble_tracks(const VideoPlan& plan,
     res.V = mano.V;
     res.K = mano.num_out_joints();
     res.intr = plan.intr;
+    res.cam_T_world = flatten_poses(plan.camera);
+    res.camera_source = plan.camera.source;
     res.faces = faces_for_side(faces, p.track.left);
     const size_t V = size_t(res.V), K = size_t(res.K);
     res.valid.assign(size_t(n), 1);
@@ -401,6 +430,7 @@ RunResult infer_planned(const RunOptions& opts, Network& net, const ManoModel& m
   r.frames = plan.frames;
   r.fps = plan.fps;
   r.T = plan.T;
+  r.camera = plan.camera;
   return r;
 }
 
@@ -418,13 +448,23 @@ void write_track_files(const std::string& dir, const RunOptions& opts, const Run
   namespace fs = std::filesystem;
   std::atomic<int64_t> side_done{0};
   std::vector<std::future<void>> sides;
+  // A moving camera gets the world-frame side view too; a still one would repeat the camera
+  // view (its world is the camera frame up to one fixed rigid transform).
+  const bool world_view = !r.camera.cam_T_world.empty() && camera_moves(r.camera);
   if (opts.videos)
-    for (size_t i = 0; i < r.tracks.size(); ++i)
+    for (size_t i = 0; i < r.tracks.size(); ++i) {
       sides.push_back(std::async(std::launch::async, [&, i] {
         const TrackResult& t = r.tracks[i];
         write_side_video((fs::path(dir) / t.id).string() + "_side.mp4", t, 640, 480, fps, int(i),
                          [&](int) { side_done.fetch_add(1); });
       }));
+      if (world_view)
+        sides.push_back(std::async(std::launch::async, [&, i] {
+          const TrackResult& t = r.tracks[i];
+          write_world_side_video((fs::path(dir) / t.id).string() + "_world_side.mp4", t, 640, 480, fps, int(i),
+                                 [&](int) { side_done.fetch_add(1); });
+        }));
+    }
   for (const TrackResult& t : r.tracks) {
     const fs::path base = fs::path(dir) / t.id;
     write_track_npz(base.string() + ".npz", t);
@@ -498,6 +538,18 @@ void write_summary_with(const std::string& dir, const RunOptions& opts, const Ru
   if (!r.tracks.empty()) {
     const Intrinsics& k = r.tracks[0].intr;
     s["intrinsics"] = {{"fx", k.fx}, {"fy", k.fy}, {"cx", k.cx}, {"cy", k.cy}};
+  }
+  {
+    // The world frame (issue 18): where the poses came from, and per frame how each was known.
+    const CameraTrajectory& c = r.camera;
+    s["camera"] = {{"source", c.cam_T_world.empty() ? "identity" : c.source},
+                   {"file", c.file.empty() ? nlohmann::json() : nlohmann::json(recorded(c.file))},
+                   {"translation_known", c.translation_known},
+                   {"units", "metres"},
+                   {"moves", !c.cam_T_world.empty() && camera_moves(c)},
+                   {"filled_frames", std::count(c.filled.begin(), c.filled.end(), 1)},
+                   {"support", c.support},
+                   {"filled", std::vector<int>(c.filled.begin(), c.filled.end())}};
   }
   s["seconds"] = {{"decode", tm.decode}, {"preprocess", tm.preprocess}, {"network", tm.network},
                   {"uplift", tm.uplift}, {"write", tm.write}, {"total", total}};

@@ -12,6 +12,8 @@
 //   write_outputs   the files
 // Each clip's outputs depend on that clip only (the network has no cross-clip operation), so
 // how clips are grouped into calls does not change the results.
+#include "host/camera/camera_trajectory.h"
+#include "host/camera/pose_files.h"
 #include "host/outputs/track_result.h"
 #include "host/track_boxes.h"
 #include "host/trajectory.h"
@@ -33,6 +35,20 @@ namespace haptic {
 
 class VideoSource;
 class RunOutputFolder;
+struct VideoPlan;
+struct RunOptions;
+
+// Where a run's camera poses come from (issue 18). plan_video resolves it into VideoPlan::camera
+// once the video's frames, rate, intrinsics and boxes are known: `provider` when set, else the
+// pose file, else the identity (source "identity": world outputs equal the camera ones).
+struct CameraInput {
+  std::string poses;     // --camera-poses FILE (empty: none)
+  PoseFileOptions file;  // its format, TUM matching, metres per unit
+  // Any source of a whole trajectory (e.g. `--camera-motion estimate` calling
+  // estimate_camera_rotation with plan.intr and the plan's boxes); its result is checked against
+  // the video's frame count (check_camera_trajectory) like a file's.
+  std::function<CameraTrajectory(const VideoPlan&, const RunOptions&)> provider;
+};
 
 struct RunOptions {
   // out: the folder the files are written into (run_video: the final folder, built in a
@@ -52,6 +68,7 @@ struct RunOptions {
   int video_size = 1280;     // long side of overlay.mp4 at most (0: the video's size)
   bool skip_bad_images = false;  // an image of a folder that does not decode: frame invalid
   bool force = false;        // run_video: replace a non-empty --out that holds no earlier run
+  CameraInput camera;        // the camera's poses (default: none, the identity)
   nlohmann::json summary_extra;  // merged into summary.json (device, weights, ...)
 };
 
@@ -66,6 +83,7 @@ struct RunResult {
   int64_t frames = 0;
   int T = 0;       // frames per network window
   double fps = 0;  // the video's frame rate (0: unknown, write_outputs reads it from the video)
+  CameraTrajectory camera;  // the world frame of every track (also in each TrackResult)
   StageTimes times;
 };
 
@@ -112,6 +130,7 @@ struct VideoPlan {
   std::vector<std::string> skipped;   // tracks left out and why
   std::vector<std::string> warnings;  // tracks kept with a caution (tiny boxes)
   std::vector<int64_t> bad_frames;    // images skipped by --skip-bad-images (after decoding)
+  CameraTrajectory camera;            // one pose per frame (resolve_camera)
 };
 
 // Boxes whose longer side is below this many pixels get a warning: the crop blows them up to
@@ -119,9 +138,13 @@ struct VideoPlan {
 constexpr int kTinyBoxSide = 32;
 
 // Reads and checks the boxes against the opened video and the model (InputError naming the
-// file and field), fills gaps, smooths the boxes and cuts the windows. Warnings about skipped
+// file and field), fills gaps, smooths the boxes, cuts the windows and resolves the camera's
+// poses (opts.camera, see CameraInput), so a bad pose file is found before decoding. Warnings about skipped
 // tracks go to stderr unless opts.quiet (they are in plan.skipped either way).
 VideoPlan plan_video(const RunOptions& opts, const ModelConfig& c, const VideoSource& video);
+
+// The plan's camera trajectory from opts.camera (CameraInput), checked against plan.frames.
+CameraTrajectory resolve_camera(const RunOptions& opts, const VideoPlan& plan, const VideoSource& video);
 
 constexpr size_t kImageFloats = size_t(3) * 256 * 256;
 

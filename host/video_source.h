@@ -27,6 +27,8 @@ class VideoSource {
   int height() const { return height_; }
   double fps() const { return fps_; }
   const std::string& path() const { return path_; }
+  // An image folder's files in frame order (empty for a video file).
+  const std::vector<std::string>& images() const { return images_; }
   // The frame count the container declares (0: unknown), against frames(), the count that
   // decodes: a declared count above frames() means the file is damaged or cut short.
   int64_t declared_frames() const { return declared_; }

@@ -221,8 +221,16 @@ TEST(Outputs, NpzHasTheSpecArrays) {
       {"joints", DType::F32, {T, K, 3}, &tr.joints},
       {"vertices", DType::F32, {T, V, 3}, &tr.vertices},
       {"keypoints_2d", DType::F32, {T, K, 2}, &tr.keypoints_2d},
+      // No camera poses: the world frame is the camera frame, value for value (issue 18).
+      {"world_joints", DType::F32, {T, K, 3}, &tr.joints},
+      {"world_vertices", DType::F32, {T, V, 3}, &tr.vertices},
+      {"world_transl", DType::F32, {T, 3}, &tr.transl},
   };
-  EXPECT_EQ(a.size(), want.size() + 4);  // + valid, interpolated, faces, intrinsics
+  EXPECT_EQ(a.size(), want.size() + 5);  // + valid, interpolated, faces, intrinsics, cam_T_world
+  {
+    const std::vector<float> poses = haptic::require(a, "cam_T_world", DType::F32, {T, 4, 4}, path).to_f32();
+    for (int64_t i = 0; i < T * 16; ++i) EXPECT_EQ(poses[size_t(i)], (i % 16) % 5 == 0 ? 1.f : 0.f) << i;
+  }
   for (const Want& w : want) {
     SCOPED_TRACE(w.name);
     const haptic::Array& x = haptic::require(a, w.name, w.dtype, w.shape, path);

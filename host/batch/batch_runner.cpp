@@ -223,6 +223,7 @@ BatchResult run_batch(const std::vector<ManifestEntry>& entries, const BatchOpti
         r.frames = job.plan.frames;
         r.T = job.plan.T;
         r.fps = job.plan.fps;
+        r.camera = job.plan.camera;
         r.times = job.times;
         r.times.uplift = since(t0);
         write_outputs(job.opts, r, res.device_name, o.backend);

@@ -3,6 +3,10 @@
 #include "model/io/array.h"
 #include "model/io/npz.h"
 
+#include <Eigen/Core>
+
+#include <Eigen/LU>
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -61,6 +65,37 @@ Trajectory read_joints(const ArrayMap& m, const std::string& where) {
   return tr;
 }
 
+// World joints from `world_joints`, else from `cam_T_world` and the camera-frame joints; none
+// when the file has neither.
+std::optional<Trajectory> read_world(const ArrayMap& m, const Trajectory& cam, const std::string& where) {
+  Trajectory w = cam;
+  const int64_t T = cam.frames, J = cam.joints;
+  if (m.count("world_joints")) {
+    w.xyz = require(m, "world_joints", std::vector<int64_t>{T, J, 3}, where).to_f64();
+    require_finite(w.xyz, J * 3, w.valid, "world_joints", where);
+    return w;
+  }
+  if (!m.count("cam_T_world")) return std::nullopt;
+  const std::vector<double> P = require(m, "cam_T_world", std::vector<int64_t>{T, 4, 4}, where).to_f64();
+  require_finite(P, 16, w.valid, "cam_T_world", where);
+  for (int64_t t = 0; t < T; ++t) {
+    if (!frame_valid(w.valid, t)) continue;
+    const Eigen::Map<const Eigen::Matrix<double, 4, 4, Eigen::RowMajor>> C(P.data() + t * 16);
+    const Eigen::Matrix3d R = C.topLeftCorner<3, 3>();
+    // 1e-4: float32 storage of a rotation leaves ~1e-7; a matrix further off is not a pose.
+    if ((R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-4 || !(R.determinant() > 0))
+      throw InputError(where + ": array 'cam_T_world' frame " + std::to_string(t) +
+                       " is not a rigid world -> camera transform (rotation orthonormal within 1e-4, det +1)");
+    const Eigen::Vector3d tr = C.topRightCorner<3, 1>();
+    for (int64_t j = 0; j < J; ++j) {
+      double* p = w.xyz.data() + (t * J + j) * 3;
+      const Eigen::Vector3d x = R.transpose() * (Eigen::Vector3d(p[0], p[1], p[2]) - tr);
+      p[0] = x[0], p[1] = x[1], p[2] = x[2];
+    }
+  }
+  return w;
+}
+
 }  // namespace
 
 std::vector<TrackPair> pair_tracks(const std::string& pred, const std::string& gt) {
@@ -113,6 +148,11 @@ TrackData load_track(const TrackPair& pair) {
     throw InputError("joint counts differ: '" + pw + "' array 'joints' has " + std::to_string(d.pred.joints) +
                      " joints, '" + gw + "' array 'joints' has " + std::to_string(d.gt.joints));
   const int64_t T = d.gt.frames, J = d.gt.joints;
+  {
+    auto pred_w = read_world(pm, d.pred, pw);
+    auto gt_w = read_world(gm, d.gt, gw);
+    if (pred_w && gt_w) d.pred_world = std::move(pred_w), d.gt_world = std::move(gt_w);
+  }
 
   const bool gt_kp = gm.count("keypoints_2d") != 0;
   if (!gt_kp) return d;

@@ -24,6 +24,7 @@ std::vector<TrackPair> pair_tracks(const std::string& pred, const std::string& g
 struct TrackData {
   Trajectory pred, gt;
   std::optional<Keypoints2D> pred_2d, gt_2d;  // both set when the ground truth allows PCK
+  std::optional<Trajectory> pred_world, gt_world;  // both set when both files give world joints
 };
 
 // Prediction: `joints` (T,J,3), optional `valid` (T,) (bool or numbers, non-zero = valid), and
@@ -31,6 +32,9 @@ struct TrackData {
 // `valid` (T,), and for PCK `keypoints_2d` (T,J,2 or 3, the third column a confidence; points at
 // confidence <= 0 are unlabelled) with `boxes` (T,4) x1,y1,x2,y2. Frames marked valid must hold
 // finite values and, for PCK, a box of positive size.
+// World joints (W-MPJPE, issue 18), on either side: `world_joints` (T,J,3) metres, else
+// `cam_T_world` (T,4,4) world -> camera with `joints`, x_world = R^T (x_cam - t); W-MPJPE is
+// computed when both files give them.
 TrackData load_track(const TrackPair& pair);
 
 }  // namespace haptic::metrics

@@ -87,7 +87,8 @@ std::string pck_name(double threshold) {
 }
 
 TrackMetrics evaluate_track(const Trajectory& pred, const Trajectory& gt, const EvalOptions& opt,
-                            const Keypoints2D* pred_2d, const Keypoints2D* gt_2d) {
+                            const Keypoints2D* pred_2d, const Keypoints2D* gt_2d,
+                            const Trajectory* pred_world, const Trajectory* gt_world) {
   check_sizes(pred, "prediction");
   check_sizes(gt, "ground truth");
   if (pred.frames != gt.frames || pred.joints != gt.joints)
@@ -99,8 +100,18 @@ TrackMetrics evaluate_track(const Trajectory& pred, const Trajectory& gt, const 
     check_2d(*gt_2d, gt.frames, J, true, "ground truth");
   }
 
+  const bool with_world = pred_world && gt_world;
+  if (with_world) {
+    check_sizes(*pred_world, "prediction (world)");
+    check_sizes(*gt_world, "ground truth (world)");
+    if (pred_world->frames != gt.frames || gt_world->frames != gt.frames || pred_world->joints != J ||
+        gt_world->joints != J)
+      throw std::invalid_argument("evaluate_track: world joints differ from the camera-frame ones in frames or joints");
+  }
+
   TrackMetrics out;
   out.has_pck = with_pck;
+  out.has_world = with_world;
   for (const ClipRange& clip : split_clips(gt.frames, opt.clip_length)) {
     std::vector<int64_t> frames;
     for (int64_t t = clip.begin; t < clip.end; ++t)
@@ -147,14 +158,24 @@ TrackMetrics evaluate_track(const Trajectory& pred, const Trajectory& gt, const 
     }
     if (triples > 0) cm.values[kAcc] = acc / double(triples);
 
+    if (with_world) {
+      Eigen::Matrix3Xd pw(3, n * J), gw(3, n * J);
+      for (Eigen::Index i = 0; i < n; ++i) {
+        pw.middleCols(i * J, J) = frame(*pred_world, frames[i]);
+        gw.middleCols(i * J, J) = frame(*gt_world, frames[i]);
+      }
+      cm.values[kW] = mean_distance(fit_similarity(pw, gw).apply(pw), gw);
+    }
+
     if (with_pck) clip_pck(frames, J, *pred_2d, *gt_2d, cm.values);
     out.clips.push_back(std::move(cm));
   }
   return out;
 }
 
-std::vector<std::string> metric_order(bool with_pck) {
+std::vector<std::string> metric_order(bool with_pck, bool with_world) {
   std::vector<std::string> names = {kGa, kFa, kPa, kAcc};
+  if (with_world) names.push_back(kW);
   if (with_pck)
     for (double t : pck_thresholds()) names.push_back(pck_name(t));
   return names;
@@ -162,9 +183,9 @@ std::vector<std::string> metric_order(bool with_pck) {
 
 Summary summarize(const std::vector<const TrackMetrics*>& tracks, double length_scale) {
   Summary s;
-  bool any_pck = false;
-  for (const TrackMetrics* tr : tracks) any_pck = any_pck || tr->has_pck;
-  for (const std::string& name : metric_order(any_pck)) {
+  bool any_pck = false, any_world = false;
+  for (const TrackMetrics* tr : tracks) any_pck = any_pck || tr->has_pck, any_world = any_world || tr->has_world;
+  for (const std::string& name : metric_order(any_pck, any_world)) {
     const bool is_length = name.rfind("PCK@", 0) != 0;
     double sum = 0;
     int64_t count = 0;

@@ -9,6 +9,9 @@
 //   ACC-NORM  mean over joints and frames t of |a_pred - a_true|, a = x[t-1] - 2x[t] + x[t+1]
 //             (per frame squared) on the GA-aligned prediction, for every t whose three frames
 //             are all valid; undefined for a clip without such a t;
+//   W-MPJPE   (when both give world joints, issue 18) the GA-MPJPE of the world-frame joints:
+//             one similarity fitted on all world joints of the clip's valid frames, then the
+//             mean joint error, so camera motion the prediction got wrong counts against it;
 //   PCK@a     fraction of labelled keypoints (confidence > 0) of valid frames whose 2D error is
 //             below a times the longest side of that frame's ground-truth box.
 // A clip with fewer than 2 valid frames is skipped (counted, no metric). A track's value and the
@@ -58,6 +61,7 @@ inline constexpr const char* kGa = "GA-MPJPE";
 inline constexpr const char* kFa = "FA-MPJPE";
 inline constexpr const char* kPa = "PA-MPJPE";
 inline constexpr const char* kAcc = "ACC-NORM";
+inline constexpr const char* kW = "W-MPJPE";
 std::string pck_name(double threshold);  // "PCK@0.05"
 
 // One clip's values; lengths in metres, PCK as a fraction in [0, 1].
@@ -71,6 +75,7 @@ struct TrackMetrics {
   std::vector<ClipMetrics> clips;  // evaluated clips only
   int64_t skipped_clips = 0;
   bool has_pck = false;
+  bool has_world = false;
 };
 
 struct EvalOptions {
@@ -78,22 +83,25 @@ struct EvalOptions {
 };
 
 // Prediction and ground truth must agree in frames and joints (std::invalid_argument if not).
-// PCK is computed when both `pred_2d` and `gt_2d` are given.
+// PCK is computed when both `pred_2d` and `gt_2d` are given, W-MPJPE when both `pred_world` and
+// `gt_world` are (same frames and joints; their own `valid` is ignored: the camera-frame
+// trajectories' masks choose the frames).
 TrackMetrics evaluate_track(const Trajectory& pred, const Trajectory& gt, const EvalOptions& opt,
-                            const Keypoints2D* pred_2d = nullptr, const Keypoints2D* gt_2d = nullptr);
+                            const Keypoints2D* pred_2d = nullptr, const Keypoints2D* gt_2d = nullptr,
+                            const Trajectory* pred_world = nullptr, const Trajectory* gt_world = nullptr);
 
 struct Summary {
   int64_t clips = 0;
   int64_t skipped_clips = 0;
   // Mean over the clips where each metric is defined, lengths multiplied by `length_scale`;
-  // nullopt where no clip defines it. Keys: the four trajectory metrics, and PCK when any track
-  // has it.
+  // nullopt where no clip defines it. Keys: the four trajectory metrics, W-MPJPE when any track
+  // has world joints, and PCK when any track has it.
   std::map<std::string, std::optional<double>> means;
 };
 
 Summary summarize(const std::vector<const TrackMetrics*>& tracks, double length_scale);
 
-// Metric names in report order for a summary (trajectory metrics first, then PCK).
-std::vector<std::string> metric_order(bool with_pck);
+// Metric names in report order for a summary (camera-frame trajectory metrics, W-MPJPE, PCK).
+std::vector<std::string> metric_order(bool with_pck, bool with_world = false);
 
 }  // namespace haptic::metrics

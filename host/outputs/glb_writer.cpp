@@ -1,11 +1,14 @@
 #include "host/outputs/glb_writer.h"
 
+#include "host/camera/world_frame.h"
 #include "host/outputs/gltf.h"
 #include "host/outputs/overlay_video.h"
 #include "host/outputs/rasterizer.h"
 #include "host/outputs/track_files.h"
 #include "model/io/array.h"
 #include "model/io/atomic_file.h"
+
+#include <Eigen/Geometry>
 
 #include <algorithm>
 #include <cmath>
@@ -113,10 +116,11 @@ void write_track_glb(const std::string& path, const TrackResult& t, float fps,
   mat.doubleSided = true;
   m.materials.push_back(mat);
 
-  // Per valid frame: glTF-space positions and normals.
+  // Per valid frame: glTF-space positions (the world frame) and normals.
+  const std::vector<float> world = world_points(t, t.vertices, size_t(V));
   const auto frame_geometry = [&](int f, std::vector<float>& pos, std::vector<float>& nrm) {
     pos.resize(size_t(V) * 3);
-    const float* src = &t.vertices[size_t(f) * V * 3];
+    const float* src = &world[size_t(f) * V * 3];
     for (int i = 0; i < V; ++i) {
       pos[i * 3] = src[i * 3];
       pos[i * 3 + 1] = -src[i * 3 + 1];
@@ -214,9 +218,69 @@ void write_track_glb(const std::string& path, const TrackResult& t, float fps,
     anim.channels.push_back(wc);
     anim.channels.push_back(sc);
   }
+  // The video's camera: glTF cameras look along -z with y up, as our converted space does, so the
+  // camera node's transform is G world_T_cam G with G = diag(1, -1, -1) (OpenCV <-> glTF axes,
+  // its own inverse): camera-local glTF coordinates -> OpenCV camera -> OpenCV world -> glTF world.
+  const Eigen::Matrix4d G = Eigen::Vector4d(1, -1, -1, 1).asDiagonal();
+  const auto node_pose = [&](int f, Eigen::Quaterniond& q, Eigen::Vector3d& p) {
+    const Eigen::Matrix4d n = G * invert_rigid(track_cam_T_world(t, f)) * G;
+    q = Eigen::Quaterniond(Eigen::Matrix3d(n.topLeftCorner<3, 3>())).normalized();
+    p = n.topRightCorner<3, 1>();
+  };
+  const bool moving = track_camera_moves(t);
+  tinygltf::Node cam_node;
+  cam_node.name = "video_camera";
+  cam_node.camera = 0;
+  {
+    // Without the animation (a static viewer) the camera stands where it was at frame 0.
+    Eigen::Quaterniond q;
+    Eigen::Vector3d p;
+    node_pose(0, q, p);
+    if (!t.cam_T_world.empty()) {
+      cam_node.rotation = {q.x(), q.y(), q.z(), q.w()};
+      cam_node.translation = {p.x(), p.y(), p.z()};
+    }
+  }
+  const int cam_node_id = int(m.nodes.size());
+  if (moving) {
+    // One key per frame (the camera is known on every frame, with or without a hand), held
+    // like the meshes' so frame f's camera shows from (f - 1/2) / fps.
+    std::vector<float> ct, cr, cp;
+    Eigen::Quaterniond prev = Eigen::Quaterniond::Identity();
+    for (int f = 0; f < t.frames; ++f) {
+      Eigen::Quaterniond q;
+      Eigen::Vector3d p;
+      node_pose(f, q, p);
+      if (f > 0 && q.dot(prev) < 0) q.coeffs() *= -1;  // the same rotation, the short way round
+      prev = q;
+      ct.push_back(time_of(f));
+      cr.insert(cr.end(), {float(q.x()), float(q.y()), float(q.z()), float(q.w())});
+      cp.insert(cp.end(), {float(p.x()), float(p.y()), float(p.z())});
+    }
+    if (ct.back() < t_end) {
+      ct.push_back(t_end);
+      cr.insert(cr.end(), cr.end() - 4, cr.end());
+      cp.insert(cp.end(), cp.end() - 3, cp.end());
+    }
+    tinygltf::AnimationSampler rs, ps;
+    rs.input = ps.input = b.add_scalars(ct, true);
+    rs.output = b.add(cr.data(), cr.size() * 4, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4, cr.size() / 4, 0);
+    ps.output = b.add(cp.data(), cp.size() * 4, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, cp.size() / 3, 0);
+    rs.interpolation = ps.interpolation = "STEP";
+    anim.samplers.push_back(rs);
+    anim.samplers.push_back(ps);
+    tinygltf::AnimationChannel rc, pc;
+    rc.sampler = int(anim.samplers.size() - 2);
+    rc.target_node = cam_node_id;
+    rc.target_path = "rotation";
+    pc.sampler = int(anim.samplers.size() - 1);
+    pc.target_node = cam_node_id;
+    pc.target_path = "translation";
+    anim.channels.push_back(rc);
+    anim.channels.push_back(pc);
+  }
   m.animations.push_back(std::move(anim));
 
-  // The video's camera: glTF cameras look along -z with y up, as our converted space does.
   tinygltf::Camera cam;
   cam.type = "perspective";
   cam.name = "video_camera";
@@ -227,9 +291,6 @@ void write_track_glb(const std::string& path, const TrackResult& t, float fps,
   cam.perspective.znear = 0.01;
   cam.perspective.zfar = 100.0;
   m.cameras.push_back(cam);
-  tinygltf::Node cam_node;
-  cam_node.name = "video_camera";
-  cam_node.camera = 0;
   m.nodes.push_back(cam_node);
 
   tinygltf::Scene scene;

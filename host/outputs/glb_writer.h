@@ -12,11 +12,14 @@
 // node (scale 1) only during its own valid frames and hides it (scale 0) otherwise, which also
 // hides the hand on frames without a result. Sizes stay linear in the frame count.
 //
-// Coordinates: glTF is y up with the camera looking along -z; our camera space is y down, z
-// forward, so (x, y, z) -> (x, -y, -z), a rotation, which keeps the faces' winding (front faces
-// counter-clockwise, as MANO's are seen from outside). A perspective camera node at the origin
-// has the video's vertical field of view (from f_x and c_y), so "look through the camera"
-// lines the hand up with the video.
+// Coordinates: the scene is the run's world frame (issue 18; the camera frame when the run has
+// no camera poses): world_vertices with glTF's axes. glTF is y up with the camera looking along
+// -z; our (OpenCV) axes are y down, z forward, so (x, y, z) -> (x, -y, -z), a rotation, which
+// keeps the faces' winding (front faces counter-clockwise, as MANO's are seen from outside). A
+// perspective camera node "video_camera" has the video's vertical field of view (from f_x and
+// c_y) and stands where the video's camera stood: its node's rotation and translation are
+// world_T_cam in glTF axes, animated per frame (STEP, keyed like the meshes) when the camera
+// moves, so "look through the camera" lines the hand up with the video on every frame.
 #include "host/outputs/track_result.h"
 
 #include <string>

@@ -1,5 +1,6 @@
 #include "host/outputs/side_view.h"
 
+#include "host/camera/world_frame.h"
 #include "host/outputs/overlay_video.h"
 #include "host/outputs/track_files.h"
 #include "host/outputs/video_file.h"
@@ -28,8 +29,13 @@ cv::Point2f SideViewCamera::project(const float* p) const {
   return {proj.f * p[2] + proj.cx, proj.f * p[1] + proj.cy};
 }
 
-SideViewCamera SideViewCamera::fit(const TrackResult& t, int width, int height) {
+SideViewCamera SideViewCamera::fit(const TrackResult& t, int width, int height, const std::vector<float>& extra) {
   float zl = INFINITY, zh = -INFINITY, yl = INFINITY, yh = -INFINITY;
+  for (size_t i = 0; i + 2 < extra.size(); i += 3) {
+    const float y = extra[i + 1], z = extra[i + 2];
+    if (!std::isfinite(y) || !std::isfinite(z)) continue;
+    zl = std::min(zl, z), zh = std::max(zh, z), yl = std::min(yl, y), yh = std::max(yh, y);
+  }
   for (int f = 0; f < t.frames; ++f) {
     if (!t.valid[f]) continue;
     const float* v = &t.vertices[size_t(f) * t.V * 3];
@@ -127,6 +133,66 @@ cv::Mat render_side_frame(const TrackResult& tr, const SideViewCamera& cam, int 
     prev = p;
   }
   return img;
+}
+
+WorldSideView world_side_view(const TrackResult& tr) {
+  WorldSideView w;
+  w.view = tr;
+  const Eigen::Matrix4d C0 = track_cam_T_world(tr, 0);
+  w.view.cam_T_world.clear();
+  const size_t V = size_t(tr.V), K = size_t(tr.K);
+  for (int f = 0; f < tr.frames; ++f) {
+    // Frame f's camera space -> world -> frame 0's camera space.
+    const Eigen::Matrix4d Cf = track_cam_T_world(tr, f);
+    const Eigen::Matrix4d to0 = C0 * invert_rigid(Cf);
+    const Eigen::Matrix4d back = invert_rigid(to0);  // to_world applies the inverse of its pose
+    to_world(back, &tr.vertices[f * V * 3], V, &w.view.vertices[f * V * 3]);
+    to_world(back, &tr.joints[f * K * 3], K, &w.view.joints[f * K * 3]);
+    const Eigen::Vector3d c = to0.topRightCorner<3, 1>();
+    const Eigen::Vector3d d = to0.topLeftCorner<3, 3>() * Eigen::Vector3d(0, 0, 1);
+    w.centres.insert(w.centres.end(), {float(c[0]), float(c[1]), float(c[2])});
+    w.forward.insert(w.forward.end(), {float(d[0]), float(d[1]), float(d[2])});
+  }
+  return w;
+}
+
+cv::Mat render_world_side_frame(const WorldSideView& w, const SideViewCamera& cam, int t, Rasterizer& r,
+                                int track_index) {
+  cv::Mat img = render_side_frame(w.view, cam, t, r, track_index);
+  const cv::Scalar kCamera(200, 110, 30);  // BGR blue
+  const int thick = std::max(1, img.rows / 360);
+  const auto fixed = [](cv::Point2f q) { return cv::Point(int(std::lround(q.x * 16)), int(std::lround(q.y * 16))); };
+  for (int f = 1; f <= t && f < w.view.frames; ++f)
+    cv::line(img, fixed(cam.project(&w.centres[size_t(f - 1) * 3])), fixed(cam.project(&w.centres[size_t(f) * 3])),
+             kCamera, thick, cv::LINE_AA, 4);
+  if (t < w.view.frames) {
+    const float* c = &w.centres[size_t(t) * 3];
+    // The arrow is a tenth of the view's height long in the world, whatever the scene's size.
+    const float len = 0.1f * (cam.y_hi - cam.y_lo);
+    const float tip[3] = {c[0] + len * w.forward[size_t(t) * 3], c[1] + len * w.forward[size_t(t) * 3 + 1],
+                          c[2] + len * w.forward[size_t(t) * 3 + 2]};
+    cv::arrowedLine(img, fixed(cam.project(c)), fixed(cam.project(tip)), kCamera, thick + 1, cv::LINE_AA, 4, 0.25);
+    cv::circle(img, fixed(cam.project(c)), (thick + 3) * 16, kCamera, cv::FILLED, cv::LINE_AA, 4);
+    const cv::Point2f at = cam.project(c);
+    cv::putText(img, "camera", {int(at.x) + 8, int(at.y) - 8}, cv::FONT_HERSHEY_SIMPLEX,
+                std::max(0.35, img.rows / 900.0), kCamera, 1, cv::LINE_AA);
+  }
+  return img;
+}
+
+void write_world_side_video(const std::string& path, const TrackResult& tr, int width, int height, float fps,
+                            int track_index, const std::function<void(int)>& on_frame) {
+  check_track_result(tr, path);
+  if (tr.frames <= 0) throw InputError(path + ": track '" + tr.id + "' has no frames");
+  const WorldSideView w = world_side_view(tr);
+  Mp4Writer writer(path, {width, height}, fps);
+  const SideViewCamera cam = SideViewCamera::fit(w.view, width, height, w.centres);
+  Rasterizer raster(width, height);
+  for (int t = 0; t < tr.frames; ++t) {
+    writer.write(render_world_side_frame(w, cam, t, raster, track_index));
+    if (on_frame) on_frame(t);
+  }
+  writer.finish();
 }
 
 void write_side_video(const std::string& path, const TrackResult& tr, int width, int height,

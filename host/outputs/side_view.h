@@ -12,6 +12,7 @@
 #include <opencv2/core.hpp>
 
 #include <functional>
+#include <vector>
 #include <string>
 
 namespace haptic {
@@ -25,9 +26,9 @@ struct SideViewCamera {
   static void to_view(const float* xyz, float* out, int n);
   cv::Point2f project(const float* xyz) const;  // a camera-space point to pixels
 
-  // Fits the view to every valid frame's vertices. A track without any valid frame gets a
-  // default 1 m box around z = 1.
-  static SideViewCamera fit(const TrackResult& t, int width, int height);
+  // Fits the view to every valid frame's vertices and the `extra` points (n x 3, camera space).
+  // A track without any valid frame (and no extra point) gets a default 1 m box around z = 1.
+  static SideViewCamera fit(const TrackResult& t, int width, int height, const std::vector<float>& extra = {});
 };
 
 // Frame `t` of the side view (CV_8UC3, width x height).
@@ -44,5 +45,22 @@ cv::Mat render_side_frame(const TrackResult& tr, const SideViewCamera& cam, int 
 void write_side_video(const std::string& path, const TrackResult& tr, int width, int height,
                       float fps, int track_index = 0,
                       const std::function<void(int)>& on_frame = nullptr);
+
+// The world-frame side view `<id>_world_side.mp4` (issue 18), written when the camera moves:
+// the hand's world trajectory, which the camera's own motion no longer mixes into, seen from
+// the side of frame 0's camera (the world expressed in frame 0's camera axes, then the view
+// above), with the camera's centre over time as a blue curve and its viewing direction at the
+// current frame as an arrow. The view is fitted to the hand and the camera path together.
+struct WorldSideView {
+  TrackResult view;              // the track with vertices and joints in frame 0's camera axes
+  std::vector<float> centres;    // (T, 3) each frame's camera centre in the same axes
+  std::vector<float> forward;    // (T, 3) each frame's viewing direction (unit) in the same axes
+};
+WorldSideView world_side_view(const TrackResult& tr);
+cv::Mat render_world_side_frame(const WorldSideView& w, const SideViewCamera& cam, int t, Rasterizer& r,
+                                int track_index = 0);
+void write_world_side_video(const std::string& path, const TrackResult& tr, int width, int height,
+                            float fps, int track_index = 0,
+                            const std::function<void(int)>& on_frame = nullptr);
 
 }  // namespace haptic

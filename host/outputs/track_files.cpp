@@ -1,5 +1,6 @@
 #include "host/outputs/track_files.h"
 
+#include "host/camera/world_frame.h"
 #include "model/io/atomic_file.h"
 #include "model/io/npz.h"
 
@@ -61,6 +62,7 @@ void check_track_result(const TrackResult& t, const std::string& where) {
   expect_size(where, "joints", t.joints.size(), T * K * 3);
   expect_size(where, "vertices", t.vertices.size(), T * V * 3);
   expect_size(where, "keypoints_2d", t.keypoints_2d.size(), T * K * 2);
+  if (!t.cam_T_world.empty()) expect_size(where, "cam_T_world", t.cam_T_world.size(), T * 16);
   if (t.faces.empty() || t.faces.size() % 3 != 0)
     throw std::invalid_argument(where + ": track field 'faces' has " +
                                 std::to_string(t.faces.size()) +
@@ -93,11 +95,22 @@ ArrayMap track_npz_arrays(const TrackResult& t, const std::string& where) {
   a["keypoints_2d"] = Array::f32({T, K, 2}, t.keypoints_2d);
   a["faces"] = Array::i64({F, 3}, t.faces);
   a["intrinsics"] = Array::f32({4}, {t.intr.fx, t.intr.fy, t.intr.cx, t.intr.cy});
+  // The world frame (issue 18): the camera-space arrays moved by each frame's inverse pose.
+  a["world_joints"] = Array::f32({T, K, 3}, world_points(t, t.joints, size_t(K)));
+  a["world_vertices"] = Array::f32({T, V, 3}, world_points(t, t.vertices, size_t(V)));
+  a["world_transl"] = Array::f32({T, 3}, world_points(t, t.transl, 1));
+  std::vector<float> poses(size_t(T) * 16);
+  for (int64_t f = 0; f < T; ++f) {
+    const Eigen::Matrix4d m = track_cam_T_world(t, int(f));
+    for (int r = 0; r < 4; ++r)
+      for (int k = 0; k < 4; ++k) poses[size_t(f) * 16 + size_t(r) * 4 + size_t(k)] = float(m(r, k));
+  }
+  a["cam_T_world"] = Array::f32({T, 4, 4}, poses);
   return a;
 }
 
 std::map<std::string, std::string> track_npz_strings(const TrackResult& t) {
-  return {{"side", t.left ? "left" : "right"}};
+  return {{"side", t.left ? "left" : "right"}, {"camera_source", t.camera_source}};
 }
 
 void write_track_npz(const std::string& path, const TrackResult& t) {
@@ -117,6 +130,12 @@ nlohmann::ordered_json track_json(const TrackResult& t, bool include_vertices) {
   for (size_t f = 0; f < t.faces.size(); f += 3)
     faces.push_back({t.faces[f], t.faces[f + 1], t.faces[f + 2]});
   j["faces"] = std::move(faces);
+  j["camera"] = {{"source", t.camera_source}, {"units", "metres"},
+                 {"convention", "cam_T_world: world -> camera, x_cam = R x_world + t, OpenCV camera axes"}};
+  const std::vector<float> wj = world_points(t, t.joints, size_t(t.K));
+  const std::vector<float> wt = world_points(t, t.transl, 1);
+  std::vector<float> wv;
+  if (include_vertices) wv = world_points(t, t.vertices, size_t(t.V));
   json frames = json::array();
   for (int i = 0; i < t.frames; ++i) {
     json fr;
@@ -141,6 +160,17 @@ nlohmann::ordered_json track_json(const TrackResult& t, bool include_vertices) {
     }
     if (include_vertices)
       fr["vertices"] = v ? mat(&t.vertices[size_t(i) * t.V * 3], t.V, 3) : json(nullptr);
+    {
+      const Eigen::Matrix4d m = track_cam_T_world(t, i);
+      float pose[16];
+      for (int r = 0; r < 4; ++r)
+        for (int k = 0; k < 4; ++k) pose[r * 4 + k] = float(m(r, k));
+      fr["cam_T_world"] = mat(pose, 4, 4);  // known for every frame, with or without a hand
+    }
+    fr["world_transl"] = v ? vec(&wt[size_t(i) * 3], 3) : json(nullptr);
+    fr["world_joints"] = v ? mat(&wj[size_t(i) * t.K * 3], t.K, 3) : json(nullptr);
+    if (include_vertices)
+      fr["world_vertices"] = v ? mat(&wv[size_t(i) * t.V * 3], t.V, 3) : json(nullptr);
     frames.push_back(std::move(fr));
   }
   j["frames"] = std::move(frames);

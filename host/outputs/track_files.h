@@ -5,10 +5,17 @@
 //
 // The JSON layout:
 //   {"id", "side", "num_frames", "intrinsics": {"fx","fy","cx","cy"}, "faces": [[a,b,c],...],
+//    "camera": {"source", "units": "metres", "convention"},
 //    "frames": [{"index", "valid", "box": [x1,y1,x2,y2], "transl": [x,y,z], "depth",
 //                     "pred_cam": [s,tx,ty], "betas": [10], "joints": [[x,y,z] x K],
 //                     "keypoints_2d": [[u,v] x K], "global_orient": [[3][3]],
-//                     "hand_pose": [15][3][3], "vertices"?: [[x,y,z] x V]}, ...]}
+//                     "hand_pose": [15][3][3], "vertices"?: [[x,y,z] x V],
+//                     "cam_T_world": [4][4], "world_transl": [x,y,z],
+//                     "world_joints": [[x,y,z] x K], "world_vertices"?: [[x,y,z] x V]}, ...]}
+// World arrays (npz and json): world_joints (T,K,3), world_vertices (T,V,3), world_transl (T,3)
+// float32 metres, x_world = R^T (x_cam - t) with cam_T_world (T,4,4) = [R t; 0 1] world ->
+// camera; with no camera poses cam_T_world is the identity and the world arrays equal the
+// camera ones. The npz's text member "camera_source" says where the poses came from.
 // A frame without a result keeps its index, valid = false and its (gap-filled) box; its other
 // values are null, since they would only repeat whatever placeholder the arrays hold.
 // The text has one line per frame (and one for the faces), keys in the order above.

@@ -1,5 +1,6 @@
 #pragma once
-// One hand track's results over a whole video, in camera space, as `haptic run` writes them
+// One hand track's results over a whole video, in camera space (and the camera's poses that put
+// them in the world frame), as `haptic run` writes them
 // (SPEC §5). For a left hand every camera-space array is already mirrored back and the faces'
 // winding reversed.
 #include "host/boxes_file.h"
@@ -29,6 +30,12 @@ struct TrackResult {
   std::vector<float> keypoints_2d;    // (T, K, 2) pixels
   std::vector<int64_t> faces;         // (F, 3)
   Intrinsics intr;
+  // (T, 4, 4) row-major: the run's world -> camera pose per frame (metres, OpenCV camera axes),
+  // copied from its CameraTrajectory; empty: the identity (world = camera). The world arrays
+  // (world_joints, world_vertices, world_transl) are derived from it and the camera-space
+  // arrays wherever they are written (host/camera/world_frame.h), so they cannot disagree.
+  std::vector<double> cam_T_world;
+  std::string camera_source = "identity";  // CameraTrajectory::source
 };
 
 }  // namespace haptic

@@ -56,6 +56,18 @@ TrackResult read_track_npz(const std::string& path) {
   if (side == strings.end() || (side->second != "left" && side->second != "right"))
     throw InputError(path + ": missing text member 'side' (expected \"left\" or \"right\")");
   t.left = side->second == "left";
+  // The run's world frame (issue 18) travels with the track, so the refined world arrays are
+  // the refined camera arrays moved by the same poses. A run from before world outputs has none.
+  if (m.count("cam_T_world")) {
+    const std::vector<double> poses = require(m, "cam_T_world", {T, 4, 4}, path).to_f64();
+    for (int64_t f = 0; f < T; ++f)
+      for (int i = 0; i < 16; ++i)
+        if (!std::isfinite(poses[size_t(f) * 16 + size_t(i)]))
+          throw InputError(path + ": array 'cam_T_world' has a non-finite value in frame " + std::to_string(f));
+    t.cam_T_world = poses;
+    auto src = strings.find("camera_source");
+    t.camera_source = src == strings.end() ? "unknown" : src->second;
+  }
   for (int64_t f = 0; f < T; ++f) {
     if (!t.valid[size_t(f)]) continue;
     auto finite = [&](const std::vector<float>& v, size_t per, const char* key) {
