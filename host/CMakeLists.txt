@@ -1,4 +1,5 @@
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
+# video: pyramidal Lucas-Kanade for the camera rotation estimate (issue 18).
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio video)
 # Debian ships tinygltf as a shared library holding the implementation (no TINYGLTF_IMPLEMENTATION).
 find_package(TinyGLTF REQUIRED)
 # The test-time optimisation of `haptic refine` (automatic differentiation through MANO).

@@ -24,6 +24,7 @@ struct DemoCli {
   RunCli run;
   int frames = 36;
   uint64_t seed = 1;
+  bool moving_camera = false;
 };
 
 const Command kDemo("demo", [](CLI::App& app) {
@@ -33,6 +34,9 @@ const Command kDemo("demo", [](CLI::App& app) {
   c->add_option("--out", o->run.out, "output folder (default ./haptic_demo)");
   c->add_option("--frames", o->frames, "length of the synthetic video")->check(CLI::Range(2, 2000));
   c->add_option("--seed", o->seed, "seed of the scene, the hand model and the weights");
+  c->add_flag("--moving-camera", o->moving_camera,
+              "the camera sweeps (yaw/pitch) and shifts over a static wall; its true poses are written "
+              "to inputs/camera_poses.json (4x4 world-to-camera per frame)");
   add_run_options(*c, o->run, false);
   c->add_flag("--force", o->run.force, "replace a non-empty --out that holds no earlier run's outputs (default: refuse)");
   c->callback([o] {
@@ -44,7 +48,8 @@ const Command kDemo("demo", [](CLI::App& app) {
     RunOutputFolder folder(cli.out, cli.force);
     const std::string inputs = (fs::path(folder.staging()) / "inputs").string();
     resolve_run_backend(cli);
-    DemoScene scene = make_demo_scene(inputs, o->seed, o->frames);
+    const DemoCameraPath camera_path;
+    DemoScene scene = make_demo_scene(inputs, o->seed, o->frames, o->moving_camera ? &camera_path : nullptr);
     cli.video = scene.video;
     cli.boxes = scene.boxes;
     cli.weights = scene.weights;
@@ -69,6 +74,9 @@ const Command kDemo("demo", [](CLI::App& app) {
     std::printf("%s summary.json\n", cli.no_videos ? "" : " overlay.mp4");
     const std::string truth = (fs::path(folder.final_dir()) / fs::path(scene.truth).lexically_relative(folder.staging())).string();
     std::printf("score against the true paths: haptic eval --pred %s --gt %s\n", o->run.out.c_str(), truth.c_str());
+    if (!scene.poses.empty())
+      std::printf("true camera poses (world = first frame's camera): %s\n",
+                  (fs::path(folder.final_dir()) / fs::path(scene.poses).lexically_relative(folder.staging())).c_str());
   });
 });
 

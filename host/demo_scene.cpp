@@ -115,7 +115,7 @@ Weights demo_weights(const ManoModel& hand, uint64_t seed) {
   return w;
 }
 
-DemoScene make_demo_scene(const std::string& dir, uint64_t seed, int frames) {
+DemoScene make_demo_scene(const std::string& dir, uint64_t seed, int frames, const DemoCameraPath* camera) {
   fs::create_directories(dir);
   DemoScene s;
   s.frames = frames;
@@ -139,8 +139,11 @@ DemoScene make_demo_scene(const std::string& dir, uint64_t seed, int frames) {
   Mp4Writer video(s.video, cv::Size(kW, kH), 12.0);
   Rasterizer rast(kW, kH);
   std::vector<float> betas(size_t(hand.nb), 0.f);
+  s.intrinsics = {f, f, kW / 2.f, kH / 2.f};
+  s.hand_boxes.assign(size_t(frames), {});
   for (int t = 0; t < frames; ++t) {
-    cv::Mat bgr = wall(t);
+    s.cam_T_world.push_back(camera ? demo_camera_pose(*camera, t, frames) : Eigen::Matrix4d::Identity());
+    cv::Mat bgr = camera ? render_demo_wall(*camera, s.cam_T_world.back(), proj, kW, kH) : wall(t);
     rast.clear();
     for (int k = 0; k < 2; ++k) {
       const auto R = pose(hand.J, t, frames, k);
@@ -150,7 +153,8 @@ DemoScene make_demo_scene(const std::string& dir, uint64_t seed, int frames) {
         mirror_points_x(out.vertices);
         mirror_points_x(out.joints);
       }
-      const Eigen::Vector3f p = path(k, t, frames);
+      const Eigen::Vector3f p = camera ? Eigen::Vector3f(path(k, t, frames) * float(camera->hand_distance))
+                                       : path(k, t, frames);
       const float* wrist = out.joints.data();
       const float d[3] = {p.x() - wrist[0], p.y() - wrist[1], p.z() - wrist[2]};
       for (size_t i = 0; i < out.vertices.size(); ++i) out.vertices[i] += d[i % 3];
@@ -164,8 +168,9 @@ DemoScene make_demo_scene(const std::string& dir, uint64_t seed, int frames) {
         const float u = f * q[0] / q[2] + proj.cx, w = f * q[1] / q[2] + proj.cy;
         x1 = std::min(x1, u), x2 = std::max(x2, u), y1 = std::min(y1, w), y2 = std::max(y2, w);
       }
-      boxes[size_t(k)].push_back({std::max(x1, 0.f), std::max(y1, 0.f), std::min(x2, float(kW - 1)),
-                                  std::min(y2, float(kH - 1))});
+      const Box b{std::max(x1, 0.f), std::max(y1, 0.f), std::min(x2, float(kW - 1)), std::min(y2, float(kH - 1))};
+      boxes[size_t(k)].push_back({b.x1, b.y1, b.x2, b.y2});
+      s.hand_boxes[size_t(t)].push_back(b);
     }
     rast.composite(bgr, 1.f);
     video.write(bgr);
@@ -183,6 +188,17 @@ DemoScene make_demo_scene(const std::string& dir, uint64_t seed, int frames) {
                              {"intrinsics", {{"fx", f}, {"fy", f}, {"cx", kW / 2.f}, {"cy", kH / 2.f}}}};
   const std::string text = bj.dump(1);
   write_bytes_atomic(s.boxes, text.data(), text.size());
+  if (camera) {
+    s.poses = (fs::path(dir) / "camera_poses.json").string();
+    nlohmann::json poses = nlohmann::json::array();
+    for (const Eigen::Matrix4d& T : s.cam_T_world) {
+      nlohmann::json rows = nlohmann::json::array();
+      for (int r = 0; r < 4; ++r) rows.push_back({T(r, 0), T(r, 1), T(r, 2), T(r, 3)});
+      poses.push_back(rows);
+    }
+    const std::string pt = poses.dump(1);
+    write_bytes_atomic(s.poses, pt.data(), pt.size());
+  }
   save_weights(s.weights, demo_weights(hand, seed), DType::F32);
   return s;
 }

@@ -15,14 +15,35 @@ namespace haptic {
 struct RotationEstimateOptions {
   float box_margin = 0.25f;  // each hand box grown by this fraction of its size on every side
   int max_corners = 400;
-  int window = 8;            // frames refined together
-  bool quiet = true;
+  int window = 8;            // frames refined together (1: no refinement, chained RANSAC only)
+  // RANSAC inlier threshold in pixels, turned into an angle by the focal length (angle =
+  // inlier_px / f). Lucas-Kanade on compressed video is good to ~0.3-0.5 px; 2 px keeps the
+  // background's noise in and throws out what moves on its own (and near parallax).
+  double inlier_px = 2.0;
+  double huber_px = 1.0;     // the window refinement's robust loss: linear beyond ~2 sigma
+  int min_inliers = 12;      // fewer: the frame failed, it repeats the previous rotation
+  bool quiet = true;         // false: print each warning to stderr as it happens
 };
 
 // hand_boxes[frame]: the boxes (pixels, x1 y1 x2 y2) to keep out of the background, any number
-// per frame (may be empty). Reads the video from its first frame.
+// per frame (may be empty). Either one entry per frame of the video, or no entries at all (no
+// hands to mask). Reads the video from its first frame.
 CameraTrajectory estimate_camera_rotation(const std::string& video_path, const Intrinsics& intr,
                                           const std::vector<std::vector<Box>>& hand_boxes,
                                           const RotationEstimateOptions& opts = {});
+
+// The same, with what the run should report about it.
+struct RotationEstimate {
+  CameraTrajectory trajectory;
+  std::vector<int> tracked;           // per frame: background points followed into it
+  std::vector<std::string> warnings;  // one per failed (filled) frame, naming it
+};
+RotationEstimate estimate_camera_rotation_report(const std::string& video_path, const Intrinsics& intr,
+                                                 const std::vector<std::vector<Box>>& hand_boxes,
+                                                 const RotationEstimateOptions& opts = {});
+
+// The per-frame boxes of every track of a boxes file (frames without a box contribute none),
+// in the form estimate_camera_rotation takes. frames: the video's length.
+std::vector<std::vector<Box>> boxes_per_frame(const BoxesFile& boxes, int64_t frames);
 
 }  // namespace haptic

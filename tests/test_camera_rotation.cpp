@@ -1,0 +1,207 @@
+// The camera rotation estimate (issue 18) against the moving-camera demo scene, whose true
+// poses are known: rotation error, the static camera, hands that fill much of the frame, and a
+// featureless frame in the middle.
+#include "host/camera/rotation_estimate.h"
+#include "host/camera/rotation_ransac.h"
+#include "host/demo_scene.h"
+#include "host/outputs/video_file.h"
+#include "host/video_source.h"
+#include "testutil.h"
+
+#include <Eigen/Geometry>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+namespace haptic {
+namespace {
+
+constexpr double kDeg = 180.0 / 3.14159265358979323846;
+
+// Geodesic angle (degrees) of R_a R_b^T (through the quaternion: acos of the trace loses
+// precision near zero).
+double angle_deg(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
+  return Eigen::AngleAxisd(Eigen::Matrix3d(a * b.transpose())).angle() * kDeg;
+}
+
+struct Errors {
+  double mean = 0, max = 0;
+};
+
+Errors rotation_errors(const CameraTrajectory& est, const std::vector<Eigen::Matrix4d>& truth) {
+  Errors e;
+  for (size_t i = 0; i < truth.size(); ++i) {
+    const double a = angle_deg(est.cam_T_world[i].topLeftCorner<3, 3>(), truth[i].topLeftCorner<3, 3>());
+    e.mean += a / double(truth.size());
+    e.max = std::max(e.max, a);
+  }
+  return e;
+}
+
+double largest_true_rotation(const std::vector<Eigen::Matrix4d>& truth) {
+  double m = 0;
+  for (const auto& T : truth) m = std::max(m, angle_deg(T.topLeftCorner<3, 3>(), Eigen::Matrix3d::Identity()));
+  return m;
+}
+
+// The issue's goal at 320x240 over 60 frames. The demo's translation alone accounts for up to
+// |shift_xy| / wall_distance = 0.028 / 8 rad = 0.2 degrees (parallax the rotation-only model
+// reads as rotation), leaving the rest for tracking noise and drift.
+constexpr double kMeanDeg = 0.5, kMaxDeg = 1.5;
+
+RotationEstimate run_estimate(const DemoScene& s, const std::vector<std::vector<Box>>& boxes,
+                              const RotationEstimateOptions& o = {}) {
+  const auto t0 = std::chrono::steady_clock::now();
+  RotationEstimate r = estimate_camera_rotation_report(s.video, s.intrinsics, boxes, o);
+  std::printf("estimate: %d frames in %.2f s\n", s.frames,
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  return r;
+}
+
+TEST(CameraRotation, RansacRecoversRotationAmongOutliers) {
+  std::mt19937 rng(7);
+  std::normal_distribution<double> n(0, 1);
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  std::vector<Eigen::Vector3d> b1, b2;
+  for (int i = 0; i < 100; ++i) {
+    const Eigen::Vector3d a = Eigen::Vector3d(0.4 * n(rng), 0.3 * n(rng), 1).normalized();
+    b1.push_back(a);
+    // Every third pair is an outlier: a random other direction.
+    b2.push_back(i % 3 == 0 ? Eigen::Vector3d(n(rng), n(rng), 1).normalized() : Eigen::Vector3d(R * a));
+  }
+  const RotationFit fit = ransac_rotation(b1, b2, 1e-3);
+  EXPECT_LT(angle_deg(fit.R, R), 1e-6);
+  for (int i = 0; i < 100; ++i) EXPECT_EQ(fit.inlier[size_t(i)], i % 3 == 0 ? 0 : 1) << "pair " << i;
+}
+
+TEST(CameraRotation, MovingCameraMatchesTruth) {
+  test::TempDir dir;
+  const DemoCameraPath path;
+  const auto t0 = std::chrono::steady_clock::now();
+  const DemoScene s = make_demo_scene(dir / "scene", 1, 60, &path);
+  std::printf("render: 60 frames in %.2f s\n",
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  // The truth must move enough that an estimate stuck at the identity fails.
+  ASSERT_GT(largest_true_rotation(s.cam_T_world), 5 * kMaxDeg);
+  const RotationEstimate r = run_estimate(s, s.hand_boxes);
+  const CameraTrajectory& t = r.trajectory;
+  ASSERT_EQ(t.cam_T_world.size(), 60u);
+  EXPECT_EQ(t.source, "estimated");
+  EXPECT_FALSE(t.translation_known);
+  EXPECT_TRUE(r.warnings.empty()) << r.warnings.front();
+  EXPECT_EQ(t.support[0], -1);
+  for (int i = 0; i < 60; ++i) {
+    EXPECT_EQ(t.filled[size_t(i)], 0) << "frame " << i;
+    EXPECT_TRUE((t.cam_T_world[size_t(i)].topRightCorner<3, 1>().isZero())) << "frame " << i;
+    if (i > 0) EXPECT_GE(t.support[size_t(i)], 50) << "frame " << i;
+  }
+  const Errors e = rotation_errors(t, s.cam_T_world);
+  std::printf("moving camera: rotation error mean %.3f deg, max %.3f deg (true rotation up to %.1f deg)\n", e.mean,
+              e.max, largest_true_rotation(s.cam_T_world));
+  EXPECT_LE(e.mean, kMeanDeg);
+  EXPECT_LE(e.max, kMaxDeg);
+  // For the record: the chained frame-to-frame RANSAC alone, without the window refinement.
+  RotationEstimateOptions chained;
+  chained.window = 1;
+  const Errors c = rotation_errors(run_estimate(s, s.hand_boxes, chained).trajectory, s.cam_T_world);
+  std::printf("without the window refinement: mean %.3f deg, max %.3f deg\n", c.mean, c.max);
+}
+
+TEST(CameraRotation, StaticCameraGivesIdentity) {
+  test::TempDir dir;
+  DemoCameraPath still;
+  still.yaw_deg = still.pitch_deg = 0;
+  still.shift.setZero();
+  const DemoScene s = make_demo_scene(dir / "scene", 2, 30, &still);
+  const RotationEstimate r = run_estimate(s, s.hand_boxes);
+  const Errors e = rotation_errors(r.trajectory, s.cam_T_world);
+  std::printf("static camera: mean %.4f deg, max %.4f deg\n", e.mean, e.max);
+  // Nothing moves behind the hands: only compression noise, far below a tenth of a degree
+  // (0.1 deg is 0.7 px at f = 400 px).
+  EXPECT_LE(e.max, 0.1);
+  for (unsigned char f : r.trajectory.filled) EXPECT_EQ(f, 0);
+}
+
+TEST(CameraRotation, HandsCoveringMuchOfTheFrameAreMasked) {
+  test::TempDir dir;
+  DemoCameraPath near;
+  near.hand_distance = 0.6;  // hands at ~0.55 m
+  const DemoScene s = make_demo_scene(dir / "scene", 3, 60, &near);
+  // The masked share of the frame (boxes grown by the default margin), so the test knows it
+  // tests what it says.
+  double covered = 0;
+  const RotationEstimateOptions o;
+  for (const auto& boxes : s.hand_boxes) {
+    cv::Mat m(240, 320, CV_8U, cv::Scalar(0));
+    for (const Box& b : boxes) {
+      const float mx = o.box_margin * (b.x2 - b.x1), my = o.box_margin * (b.y2 - b.y1);
+      cv::rectangle(m, cv::Point(int(b.x1 - mx), int(b.y1 - my)), cv::Point(int(b.x2 + mx), int(b.y2 + my)),
+                    cv::Scalar(255), -1);
+    }
+    covered += double(cv::countNonZero(m)) / (320.0 * 240.0) / double(s.hand_boxes.size());
+  }
+  std::printf("hands mask %.0f%% of the frame on average\n", 100 * covered);
+  ASSERT_GT(covered, 0.4);
+  const RotationEstimate r = run_estimate(s, s.hand_boxes);
+  for (const auto& w : r.warnings) std::printf("%s\n", w.c_str());
+  int least = 1 << 30;
+  for (size_t i = 1; i < r.trajectory.support.size(); ++i) least = std::min(least, r.trajectory.support[i]);
+  std::printf("least support %d\n", least);
+  const Errors e = rotation_errors(r.trajectory, s.cam_T_world);
+  std::printf("large hands: rotation error mean %.3f deg, max %.3f deg\n", e.mean, e.max);
+  EXPECT_LE(e.mean, kMeanDeg);
+  EXPECT_LE(e.max, kMaxDeg);
+}
+
+TEST(CameraRotation, FeaturelessFrameIsFilledAndReported) {
+  test::TempDir dir;
+  const DemoCameraPath path;
+  const DemoScene s = make_demo_scene(dir / "scene", 4, 24, &path);
+  // The same video with frame 12 a flat grey (a dropped or overexposed frame).
+  const std::string blanked = dir / "blank.mp4";
+  {
+    VideoSource src(s.video);
+    Mp4Writer out(blanked, cv::Size(src.width(), src.height()), 12.0);
+    cv::Mat rgb, bgr;
+    for (int i = 0; src.next(rgb); ++i) {
+      cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+      if (i == 12) bgr.setTo(cv::Scalar(128, 128, 128));
+      out.write(bgr);
+    }
+    out.finish();
+  }
+  const RotationEstimate r = estimate_camera_rotation_report(blanked, s.intrinsics, s.hand_boxes);
+  const CameraTrajectory& t = r.trajectory;
+  ASSERT_EQ(t.filled.size(), 24u);
+  for (int i = 0; i < 24; ++i) EXPECT_EQ(t.filled[size_t(i)], i == 12 ? 1 : 0) << "frame " << i;
+  ASSERT_EQ(r.warnings.size(), 1u);
+  EXPECT_NE(r.warnings[0].find("frame 12 "), std::string::npos) << r.warnings[0];
+  EXPECT_LT(t.support[12], RotationEstimateOptions{}.min_inliers);
+  EXPECT_TRUE(t.cam_T_world[12].isApprox(t.cam_T_world[11]));
+  // The frames after it are measured against frame 11, so the chain is not broken.
+  const Errors e = rotation_errors(t, s.cam_T_world);
+  double after = 0;
+  for (int i = 13; i < 24; ++i)
+    after = std::max(after, angle_deg(t.cam_T_world[size_t(i)].topLeftCorner<3, 3>(),
+                                      s.cam_T_world[size_t(i)].topLeftCorner<3, 3>()));
+  std::printf("featureless frame: max error after it %.3f deg (all frames: max %.3f)\n", after, e.max);
+  EXPECT_LE(after, kMaxDeg);
+}
+
+TEST(CameraRotation, BoxesForTheWrongNumberOfFramesAreAnError) {
+  test::TempDir dir;
+  const DemoCameraPath path;
+  const DemoScene s = make_demo_scene(dir / "scene", 5, 4, &path);
+  const std::string msg = test::error_of(
+      [&] { estimate_camera_rotation(s.video, s.intrinsics, std::vector<std::vector<Box>>(3)); });
+  EXPECT_NE(msg.find(s.video), std::string::npos) << msg;
+  EXPECT_NE(msg.find("3 frames"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("has 4"), std::string::npos) << msg;
+}
+
+}  // namespace
+}  // namespace haptic
