@@ -15,6 +15,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <random>
 
 namespace haptic {
@@ -56,9 +57,11 @@ constexpr double kMeanDeg = 0.5, kMaxDeg = 1.5;
 RotationEstimate run_estimate(const DemoScene& s, const std::vector<std::vector<Box>>& boxes,
                               const RotationEstimateOptions& o = {}) {
   const auto t0 = std::chrono::steady_clock::now();
+  const std::clock_t c0 = std::clock();
   RotationEstimate r = estimate_camera_rotation_report(s.video, s.intrinsics, boxes, o);
-  std::printf("estimate: %d frames in %.2f s\n", s.frames,
-              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  std::printf("estimate: %d frames in %.2f s (%.2f s of CPU)\n", s.frames,
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+              double(std::clock() - c0) / CLOCKS_PER_SEC);
   return r;
 }
 
@@ -104,11 +107,21 @@ TEST(CameraRotation, MovingCameraMatchesTruth) {
               e.max, largest_true_rotation(s.cam_T_world));
   EXPECT_LE(e.mean, kMeanDeg);
   EXPECT_LE(e.max, kMaxDeg);
-  // For the record: the chained frame-to-frame RANSAC alone, without the window refinement.
-  RotationEstimateOptions chained;
-  chained.window = 1;
-  const Errors c = rotation_errors(run_estimate(s, s.hand_boxes, chained).trajectory, s.cam_T_world);
-  std::printf("without the window refinement: mean %.3f deg, max %.3f deg\n", c.mean, c.max);
+}
+
+TEST(CameraRotation, PureRotationIsNearlyExact) {
+  // Without the translation there is no parallax, so what is left is the estimator's own error
+  // (tracking noise on compressed frames, drift of the chain): measured 0.006 degrees mean, 0.02
+  // max over these 30 frames (0.14 px at f = 400 px). 0.05 degrees leaves room for other codecs
+  // and OpenCV builds while catching a regression that the parallax bias above would hide.
+  test::TempDir dir;
+  DemoCameraPath pure;
+  pure.shift.setZero();
+  const DemoScene s = make_demo_scene(dir / "scene", 6, 30, &pure);
+  ASSERT_GT(largest_true_rotation(s.cam_T_world), 5.0);
+  const Errors e = rotation_errors(run_estimate(s, s.hand_boxes).trajectory, s.cam_T_world);
+  std::printf("pure rotation: rotation error mean %.4f deg, max %.4f deg\n", e.mean, e.max);
+  EXPECT_LE(e.max, 0.05);
 }
 
 TEST(CameraRotation, StaticCameraGivesIdentity) {
@@ -129,7 +142,9 @@ TEST(CameraRotation, StaticCameraGivesIdentity) {
 TEST(CameraRotation, HandsCoveringMuchOfTheFrameAreMasked) {
   test::TempDir dir;
   DemoCameraPath near;
-  near.hand_distance = 0.6;  // hands at ~0.55 m
+  // Hands at ~0.55 m instead of ~0.9: with the boxes' margins, two thirds of the frame masked.
+  // (At 0.45, ~85% masked, too few corners are left: frames fail, are filled and warned about.)
+  near.hand_distance = 0.6;
   const DemoScene s = make_demo_scene(dir / "scene", 3, 60, &near);
   // The masked share of the frame (boxes grown by the default margin), so the test knows it
   // tests what it says.
@@ -145,12 +160,9 @@ TEST(CameraRotation, HandsCoveringMuchOfTheFrameAreMasked) {
     covered += double(cv::countNonZero(m)) / (320.0 * 240.0) / double(s.hand_boxes.size());
   }
   std::printf("hands mask %.0f%% of the frame on average\n", 100 * covered);
-  ASSERT_GT(covered, 0.4);
+  ASSERT_GT(covered, 0.6);
   const RotationEstimate r = run_estimate(s, s.hand_boxes);
-  for (const auto& w : r.warnings) std::printf("%s\n", w.c_str());
-  int least = 1 << 30;
-  for (size_t i = 1; i < r.trajectory.support.size(); ++i) least = std::min(least, r.trajectory.support[i]);
-  std::printf("least support %d\n", least);
+  EXPECT_TRUE(r.warnings.empty()) << r.warnings.front();
   const Errors e = rotation_errors(r.trajectory, s.cam_T_world);
   std::printf("large hands: rotation error mean %.3f deg, max %.3f deg\n", e.mean, e.max);
   EXPECT_LE(e.mean, kMeanDeg);
