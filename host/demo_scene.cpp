@@ -190,13 +190,15 @@ DemoScene make_demo_scene(const std::string& dir, uint64_t seed, int frames, con
   write_bytes_atomic(s.boxes, text.data(), text.size());
   if (camera) {
     s.poses = (fs::path(dir) / "camera_poses.json").string();
-    nlohmann::json poses = nlohmann::json::array();
-    for (const Eigen::Matrix4d& T : s.cam_T_world) {
+    // One pose per line, so the file reads as a list of frames.
+    std::string pt = "[\n";
+    for (size_t i = 0; i < s.cam_T_world.size(); ++i) {
+      const Eigen::Matrix4d& T = s.cam_T_world[i];
       nlohmann::json rows = nlohmann::json::array();
       for (int r = 0; r < 4; ++r) rows.push_back({T(r, 0), T(r, 1), T(r, 2), T(r, 3)});
-      poses.push_back(rows);
+      pt += " " + rows.dump() + (i + 1 < s.cam_T_world.size() ? ",\n" : "\n");
     }
-    const std::string pt = poses.dump(1);
+    pt += "]\n";
     write_bytes_atomic(s.poses, pt.data(), pt.size());
   }
   save_weights(s.weights, demo_weights(hand, seed), DType::F32);

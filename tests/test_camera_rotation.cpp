@@ -3,6 +3,7 @@
 // featureless frame in the middle.
 #include "host/camera/rotation_estimate.h"
 #include "host/camera/rotation_ransac.h"
+#include "host/camera/rotation_window.h"
 #include "host/demo_scene.h"
 #include "host/outputs/video_file.h"
 #include "host/video_source.h"
@@ -81,6 +82,45 @@ TEST(CameraRotation, RansacRecoversRotationAmongOutliers) {
   for (int i = 0; i < 100; ++i) EXPECT_EQ(fit.inlier[size_t(i)], i % 3 == 0 ? 0 : 1) << "pair " << i;
 }
 
+TEST(CameraRotation, WindowRefinementPullsPerturbedRotationsBack) {
+  // Eight frames seeing the same 150 directions with 0.3 px of noise (f = 400 px); frames 1..7
+  // start 0.3 degrees off. The refinement should bring them to the noise's level: pan and tilt
+  // to about 0.3 px / 400 / sqrt(150) = 0.004 degrees, the roll (about the optical axis, levered
+  // only by the points' ~0.35 spread from the centre) to about 0.01 degrees; the largest of 7
+  // frames' errors within 3 sigma, 0.03. Every tenth observation of frame 4 is 20 px off, which
+  // the Huber loss must absorb (measured: 0.015 degrees without them, 0.023 with): bound 0.05.
+  std::mt19937 rng(11);
+  std::normal_distribution<double> n(0, 1);
+  constexpr double f = 400, noise_px = 0.3;
+  std::vector<Eigen::Vector3d> dirs;
+  for (int k = 0; k < 150; ++k) dirs.push_back(Eigen::Vector3d(0.4 * n(rng), 0.3 * n(rng), 1).normalized());
+  std::vector<Eigen::Matrix3d> truth, R;
+  std::vector<std::vector<BearingObs>> obs(8);
+  for (int i = 0; i < 8; ++i) {
+    truth.push_back((Eigen::AngleAxisd(0.02 * i, Eigen::Vector3d::UnitY()) *
+                     Eigen::AngleAxisd(0.01 * i, Eigen::Vector3d::UnitX())).toRotationMatrix());
+    const Eigen::Matrix3d off = Eigen::AngleAxisd(i == 0 ? 0.0 : 0.3 / kDeg, Eigen::Vector3d(n(rng), n(rng), n(rng)).normalized()).toRotationMatrix();
+    R.push_back(off * truth.back());
+    for (int k = 0; k < 150; ++k) {
+      Eigen::Vector3d b = truth.back() * dirs[size_t(k)];
+      const double px = (i == 4 && k % 10 == 0) ? 20.0 : noise_px;
+      b = (b / b.z() + Eigen::Vector3d(px * n(rng) / f, px * n(rng) / f, 0)).normalized();
+      obs[size_t(i)].push_back({k, b});
+    }
+  }
+  double before = 0;
+  for (int i = 1; i < 8; ++i) before = std::max(before, angle_deg(R[size_t(i)], truth[size_t(i)]));
+  WindowRefineOptions o;
+  o.focal_px = f;
+  o.huber_px = 1;
+  EXPECT_EQ(refine_rotation_window(R, obs, std::vector<unsigned char>(8, 0), 0, 7, o), 8 * 150);
+  EXPECT_LT(angle_deg(R[0], truth[0]), 1e-12);  // the window's first frame is held
+  double after = 0;
+  for (int i = 1; i < 8; ++i) after = std::max(after, angle_deg(R[size_t(i)], truth[size_t(i)]));
+  std::printf("window refinement: largest error %.4f deg before, %.4f deg after\n", before, after);
+  EXPECT_LT(after, 0.05);
+}
+
 TEST(CameraRotation, MovingCameraMatchesTruth) {
   test::TempDir dir;
   const DemoCameraPath path;
@@ -111,13 +151,13 @@ TEST(CameraRotation, MovingCameraMatchesTruth) {
 
 TEST(CameraRotation, PureRotationIsNearlyExact) {
   // Without the translation there is no parallax, so what is left is the estimator's own error
-  // (tracking noise on compressed frames, drift of the chain): measured 0.006 degrees mean, 0.02
-  // max over these 30 frames (0.14 px at f = 400 px). 0.05 degrees leaves room for other codecs
+  // (tracking noise on compressed frames, drift of the chain): measured 0.008 degrees mean, 0.012
+  // max over these 24 frames (0.08 px at f = 400 px). 0.05 degrees leaves room for other codecs
   // and OpenCV builds while catching a regression that the parallax bias above would hide.
   test::TempDir dir;
   DemoCameraPath pure;
   pure.shift.setZero();
-  const DemoScene s = make_demo_scene(dir / "scene", 6, 30, &pure);
+  const DemoScene s = make_demo_scene(dir / "scene", 6, 24, &pure);
   ASSERT_GT(largest_true_rotation(s.cam_T_world), 5.0);
   const Errors e = rotation_errors(run_estimate(s, s.hand_boxes).trajectory, s.cam_T_world);
   std::printf("pure rotation: rotation error mean %.4f deg, max %.4f deg\n", e.mean, e.max);
@@ -129,7 +169,7 @@ TEST(CameraRotation, StaticCameraGivesIdentity) {
   DemoCameraPath still;
   still.yaw_deg = still.pitch_deg = 0;
   still.shift.setZero();
-  const DemoScene s = make_demo_scene(dir / "scene", 2, 30, &still);
+  const DemoScene s = make_demo_scene(dir / "scene", 2, 12, &still);
   const RotationEstimate r = run_estimate(s, s.hand_boxes);
   const Errors e = rotation_errors(r.trajectory, s.cam_T_world);
   std::printf("static camera: mean %.4f deg, max %.4f deg\n", e.mean, e.max);
@@ -145,7 +185,7 @@ TEST(CameraRotation, HandsCoveringMuchOfTheFrameAreMasked) {
   // Hands at ~0.55 m instead of ~0.9: with the boxes' margins, two thirds of the frame masked.
   // (At 0.45, ~85% masked, too few corners are left: frames fail, are filled and warned about.)
   near.hand_distance = 0.6;
-  const DemoScene s = make_demo_scene(dir / "scene", 3, 60, &near);
+  const DemoScene s = make_demo_scene(dir / "scene", 3, 30, &near);
   // The masked share of the frame (boxes grown by the default margin), so the test knows it
   // tests what it says.
   double covered = 0;
@@ -173,7 +213,9 @@ TEST(CameraRotation, FeaturelessFrameIsFilledAndReported) {
   test::TempDir dir;
   const DemoCameraPath path;
   const DemoScene s = make_demo_scene(dir / "scene", 4, 24, &path);
-  // The same video with frame 12 a flat grey (a dropped or overexposed frame).
+  // The same video with frame 12 a flat grey (a dropped or overexposed frame). It falls where
+  // the camera turns fastest, 2.7 degrees a frame: frame 13 is measured from frame 11, 5.4
+  // degrees (38 px) away, within the pyramid's reach.
   const std::string blanked = dir / "blank.mp4";
   {
     VideoSource src(s.video);

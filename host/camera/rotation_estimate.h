@@ -4,6 +4,13 @@
 // a rotation-only model x2 ~ K R K^-1 x1 fitted by RANSAC with the known intrinsics, refined
 // over a sliding window (Ceres, robust loss) and chained into cam_T_world with frame 0 as the
 // world. Translation stays zero (translation_known = false).
+//
+// Per frame: support = the RANSAC inliers between the frame and its reference (the previous
+// frame, or after a failed frame the last good one, so a blank frame does not break the chain).
+// A frame with fewer than min_inliers fails: it repeats the previous frame's rotation, filled =
+// 1, and a warning names it. No lens distortion is modelled (the intrinsics are pinhole).
+// The model assumes the background is far compared with how far the camera moves: a sideways
+// shift s in front of a background at distance Z reads as a rotation of about s / Z radians.
 #include "host/boxes_file.h"
 #include "host/camera/camera_trajectory.h"
 
