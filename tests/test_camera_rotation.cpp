@@ -1,6 +1,7 @@
 // The camera rotation estimate (issue 18) against the moving-camera demo scene, whose true
 // poses are known: rotation error, the static camera, hands that fill much of the frame, and a
 // featureless frame in the middle.
+#include "host/camera/background_tracks.h"
 #include "host/camera/rotation_estimate.h"
 #include "host/camera/rotation_ransac.h"
 #include "host/camera/rotation_window.h"
@@ -151,8 +152,8 @@ TEST(CameraRotation, MovingCameraMatchesTruth) {
 
 TEST(CameraRotation, PureRotationIsNearlyExact) {
   // Without the translation there is no parallax, so what is left is the estimator's own error
-  // (tracking noise on compressed frames, drift of the chain): measured 0.008 degrees mean, 0.012
-  // max over these 24 frames (0.08 px at f = 400 px). 0.05 degrees leaves room for other codecs
+  // (tracking noise on compressed frames, drift of the chain): measured 0.007 degrees mean, 0.016
+  // max over these 24 frames (0.11 px at f = 400 px). 0.05 degrees leaves room for other codecs
   // and OpenCV builds while catching a regression that the parallax bias above would hide.
   test::TempDir dir;
   DemoCameraPath pure;
@@ -182,9 +183,9 @@ TEST(CameraRotation, StaticCameraGivesIdentity) {
 TEST(CameraRotation, HandsCoveringMuchOfTheFrameAreMasked) {
   test::TempDir dir;
   DemoCameraPath near;
-  // Hands at ~0.55 m instead of ~0.9: with the boxes' margins, two thirds of the frame masked.
-  // (At 0.45, ~85% masked, too few corners are left: frames fail, are filled and warned about.)
-  near.hand_distance = 0.6;
+  // Hands at ~0.4 m instead of ~0.9 (an egocentric close-up): with the boxes' margins, most of
+  // the frame is masked.
+  near.hand_distance = 0.45;
   const DemoScene s = make_demo_scene(dir / "scene", 3, 30, &near);
   // The masked share of the frame (boxes grown by the default margin), so the test knows it
   // tests what it says.
@@ -207,6 +208,35 @@ TEST(CameraRotation, HandsCoveringMuchOfTheFrameAreMasked) {
   std::printf("large hands: rotation error mean %.3f deg, max %.3f deg\n", e.mean, e.max);
   EXPECT_LE(e.mean, kMeanDeg);
   EXPECT_LE(e.max, kMaxDeg);
+  // The hands' own pixels are not what RANSAC would reject here (the shaded hands have few
+  // corners, the estimate copes without the masks too), so the masks are checked directly: no
+  // background point is ever taken from or followed into a grown box.
+  BackgroundTrackOptions to;
+  to.box_margin = o.box_margin;
+  BackgroundTracker tracker(to);
+  VideoSource src(s.video);
+  cv::Mat rgb, gray, prev_mask;
+  int followed = 0;
+  for (int i = 0; src.next(rgb); ++i) {
+    cv::cvtColor(rgb, gray, cv::COLOR_RGB2GRAY);
+    const cv::Mat mask = tracker.background_mask(gray.size(), s.hand_boxes[size_t(i)]);
+    auto inside = [](const cv::Mat& m, const cv::Point2f& p) {
+      return m.at<unsigned char>(int(std::lround(p.y)), int(std::lround(p.x))) == 0;
+    };
+    BackgroundMatches m;
+    if (i > 0) {
+      m = tracker.track(gray, mask);
+      followed += int(m.ids.size());
+      for (size_t k = 0; k < m.ids.size(); ++k) {
+        EXPECT_FALSE(inside(mask, m.cur[k])) << "frame " << i << " point " << m.cur[k];
+        EXPECT_FALSE(inside(prev_mask, m.ref[k])) << "frame " << i - 1 << " point " << m.ref[k];
+      }
+    }
+    for (const cv::Point2f& p : tracker.set_reference(gray, mask, m.ids, m.cur).cur)
+      EXPECT_FALSE(inside(mask, p)) << "frame " << i << " new corner " << p;
+    prev_mask = mask;
+  }
+  EXPECT_GT(followed, 29 * 50);  // and the masks leave enough to follow
 }
 
 TEST(CameraRotation, FeaturelessFrameIsFilledAndReported) {

@@ -29,10 +29,16 @@ std::vector<cv::Point2f> BackgroundTracker::detect(const cv::Mat& gray, const cv
   cv::goodFeaturesToTrack(gray, pts, n, o_.quality, o_.min_distance, mask);
   // Sub-pixel corners: LK follows them from a better start, and the first observation of each
   // track is as precise as the tracked ones.
-  if (!pts.empty())
-    cv::cornerSubPix(gray, pts, cv::Size(4, 4), cv::Size(-1, -1),
-                     cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 0.03));
-  return pts;
+  if (pts.empty()) return pts;
+  cv::cornerSubPix(gray, pts, cv::Size(4, 4), cv::Size(-1, -1),
+                   cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 0.03));
+  // The refinement can move a corner at the mask's edge into it (a hand's outline is a corner).
+  std::vector<cv::Point2f> kept;
+  for (const cv::Point2f& p : pts) {
+    const int x = int(std::lround(p.x)), y = int(std::lround(p.y));
+    if (x >= 0 && y >= 0 && x < gray.cols && y < gray.rows && mask.at<unsigned char>(y, x)) kept.push_back(p);
+  }
+  return kept;
 }
 
 BackgroundMatches BackgroundTracker::track(const cv::Mat& gray, const cv::Mat& mask) const {

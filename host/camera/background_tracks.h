@@ -12,7 +12,7 @@
 namespace haptic {
 
 struct BackgroundTrackOptions {
-  float box_margin = 0.25f;   // each box grown by this fraction of its width/height on every side
+  float box_margin = 0.1f;    // each box grown by this fraction of its width/height on every side
   int max_corners = 400;
   double min_distance = 8;    // pixels between corners, so they spread over the background
   double quality = 0.01;      // Shi-Tomasi: the weakest corner kept, relative to the strongest

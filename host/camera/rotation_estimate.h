@@ -20,7 +20,12 @@
 namespace haptic {
 
 struct RotationEstimateOptions {
-  float box_margin = 0.25f;  // each hand box grown by this fraction of its size on every side
+  // Each hand box grown by this fraction of its size on every side: room for fingers that move
+  // and boxes a little off. Kept small because it scales with the box: with near hands
+  // (egocentric; the demo's hands at 0.45 of their distance) 0.25 left too few corners (8 of
+  // 60 frames failed, 7 degrees off), 0.1 masks ~70% of the frame and the estimate held
+  // (0.1 degrees mean).
+  float box_margin = 0.1f;
   int max_corners = 400;
   int window = 8;            // frames refined together (1: no refinement, chained RANSAC only)
   // RANSAC inlier threshold in pixels, turned into an angle by the focal length (angle =
@@ -28,7 +33,9 @@ struct RotationEstimateOptions {
   // background's noise in and throws out what moves on its own (and near parallax).
   double inlier_px = 2.0;
   double huber_px = 1.0;     // the window refinement's robust loss: linear beyond ~2 sigma
-  int min_inliers = 12;      // fewer: the frame failed, it repeats the previous rotation
+  // Fewer: the frame failed, it repeats the previous rotation. Eight pairs that agree within
+  // inlier_px on a rotation fixed by two of them do not happen by chance.
+  int min_inliers = 8;
   bool quiet = true;         // false: print each warning to stderr as it happens
 };
 
