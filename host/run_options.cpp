@@ -1,6 +1,7 @@
 #include "host/run_options.h"
 
 #include "host/backend_choice.h"
+#include "host/camera/camera_motion.h"
 #include "host/cli_checks.h"
 #include "host/file_hash.h"
 #include "model/mano/mano_model.h"
@@ -50,6 +51,12 @@ void add_run_options(CLI::App& c, RunCli& o, bool inputs) {
                  "metres per unit of the pose file's translations (default 1: the file is in metres; a "
                  "COLMAP model's scale is arbitrary)")
         ->check(finite_number(true, "metres per unit"));
+    c.add_option("--camera-motion", o.camera_motion,
+                 "without --camera-poses: none (default: the camera is taken as still, world = camera) or "
+                 "estimate (its rotation from the video's background, hands masked; translation stays zero; "
+                 "per-frame inlier counts in summary.json camera.support)")
+        ->check(CLI::IsMember({"none", "estimate"}))
+        ->excludes("--camera-poses");
     c.add_flag("--force", o.force, "replace a non-empty --out that holds no earlier run's outputs (default: refuse)");
   }
   c.add_option("--mano", o.mano, "hand model: MANO_RIGHT.pkl, or safetensors/npz with mano.* "
@@ -124,6 +131,7 @@ RunOptions to_run_options(const RunCli& o) {
                                                              : PoseFormat::Auto;
   r.camera.file.tum_match = o.camera_poses_match == "time" ? TumMatch::Time : TumMatch::Index;
   r.camera.file.scale = o.camera_poses_scale;
+  if (o.camera_motion == "estimate") r.camera.provider = estimated_camera_provider();
   return r;
 }
 
