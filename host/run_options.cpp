@@ -88,7 +88,7 @@ void add_run_options(CLI::App& c, RunCli& o, bool inputs) {
                                                       "cut short) becomes an invalid frame instead of an error "
                                                       "(default: stop, naming the file)");
   c.add_flag("--f16", o.f16, "round float32 weights to fp16 on the device (halves device memory; default off)");
-  c.add_flag("--no-videos", o.no_videos, "skip overlay.mp4 and <track>_side.mp4 (default: write them)");
+  c.add_flag("--no-videos", o.no_videos, "skip overlay.mp4, <track>_side.mp4 and <track>_world_side.mp4 (default: write them)");
   c.add_flag("-q,--quiet", o.quiet, "no progress or notes on stderr (default: progress for every stage)");
   c.footer(kRunFooter);
 }
