@@ -279,6 +279,8 @@ TEST(PoseFiles, ColmapErrorsNameTheLineAndWhatWasExpected) {
   EXPECT_NE(e.find("line 1: quaternion (0.5, 0, 0, 0) has norm 0.5"), std::string::npos) << e;
   e = err("1 1 0 0 0 0 0\n", frames(2));
   EXPECT_NE(e.find("line 1: 7 values, expected 10"), std::string::npos) << e;
+  e = err(colmap_line(1, I, "frame_00001.png") + colmap_line(2, I, "frame_00002.png"), frames(2));
+  EXPECT_NE(e.find("images.txt line 2: expected the 2D points of the image on line 1"), std::string::npos) << e;
   e = err(kColmapHeader, frames(2));
   EXPECT_NE(e.find("no images"), std::string::npos) << e;
 }

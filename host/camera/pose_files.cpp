@@ -242,7 +242,20 @@ CameraTrajectory read_colmap_images(const std::string& path, const PoseFrames& v
   bool points_line = false;  // every image line is followed by its 2D points' line
   for (size_t i = 0; i < lines.size(); ++i) {
     if (points_line) {
+      // COLMAP writes two lines per image: this one holds its 2D points as (X, Y, POINT3D_ID)
+      // triples of numbers, or is empty. A file without them would lose every second image.
       points_line = false;
+      const auto tok = tokens(lines[i]);
+      bool numbers = tok.size() % 3 == 0;
+      for (const auto& t : tok) {
+        char* end = nullptr;
+        std::strtod(t.c_str(), &end);
+        numbers = numbers && *end == '\0';
+      }
+      if (!numbers)
+        throw InputError(path + " line " + std::to_string(i + 1) + ": expected the 2D points of the image on line " +
+                         std::to_string(i) + " (X Y POINT3D_ID triples, or an empty line), as COLMAP writes "
+                         "two lines per image");
       continue;
     }
     if (blank_or_comment(lines[i])) continue;
