@@ -51,7 +51,8 @@ int main(int argc, char** argv) {
           "Kernels at the released model's shapes and the model end to end, Vulkan vs the CPU\n"
           "path vs PyTorch, then the hand detector's models (palm detection, landmarks) on the\n"
           "CPU path (1 thread, all), Vulkan and the independent tfjs-tflite runner, and the\n"
-          "tracker's frame against the network's, in one run (see `haptic bench --help`).\n");
+          "tracker's frame against the network's, in one run (see `haptic bench --help`).\n"
+          "Exit status 3 when a kernel row ran above its device's measured peak (FAIL rows).\n");
       return 0;
     } else {
       std::fprintf(stderr, "haptic_bench: unknown argument '%s' (see --help)\n", a.c_str());

@@ -38,7 +38,7 @@ struct Options {
 };
 
 // Runs what `o` asks for; prints the tables to stdout and the JSON lines to o.json.
-// Returns the process exit status.
+// Returns the process exit status: 3 when a kernel row ran above its device's peak.
 int run(const Options& o);
 
 // One place that both prints and records a JSON line.
@@ -72,7 +72,8 @@ struct E2eFrameCost {
 };
 using E2eCosts = std::vector<E2eFrameCost>;
 
-void run_kernels(const Options& o, Sink& out);
+// Returns how many rows ran above 100 % of their device's peak (each printed with FAIL).
+int run_kernels(const Options& o, Sink& out);
 E2eCosts run_e2e(const Options& o, Sink& out);
 // `e2e`: what run_e2e measured in this run (empty when it did not run).
 void run_detector(const Options& o, Sink& out, const E2eCosts& e2e);
@@ -80,8 +81,6 @@ void run_detector(const Options& o, Sink& out, const E2eCosts& e2e);
 // HaPTIC's window: the released model runs on windows of this many frames.
 inline constexpr int kWindowFrames = 8;
 
-// The CPU's fp32 FMA peak over all OpenMP threads, GFLOP/s, measured.
-double cpu_fma_peak_gflops();
 // "cpu (OpenBLAS 0.3.21 (Cooperlake kernels), 2 threads)"
 std::string cpu_device_name();
 

@@ -11,9 +11,16 @@
 #include "model/ref/mano_ref.h"
 #include "model/ref/ops_ref.h"
 
+#include "bench/lib/cpu_peak.h"
+
+#include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <random>
 #include <string>
+#include <thread>
 #include <vector>
 
 namespace haptic::bench {
@@ -28,19 +35,54 @@ std::vector<float> rnd(size_t n, uint32_t seed, float lo = -1.f, float hi = 1.f)
   return v;
 }
 
-double fma_peak_vk(ops::Device& d) {
-  struct Push { uint32_t iters; float seed; } push{4096, 0.5f};
-  const uint32_t local = 64, groups = 1024;
+// The Vulkan device's FMA peak: kernels/fma_peak.comp at several chain counts (the best count
+// differs between GPUs and lavapipe), enough invocations to fill a large GPU, iterations grown
+// until one dispatch takes >= 2 ms (submission costs ~1 %), the fastest of twenty runs: short
+// runs, of which some fall between the preemptions on a shared machine (lavapipe's threads
+// compete with everyone's), so other people's load lowers the kernels' rates, not the peak.
+struct VkPeak {
+  double gflops = 0;
+  uint32_t chains = 0, invocations = 0, iters = 0;
+};
+
+VkPeak fma_peak_vk(ops::Device& d) {
+  struct Push { uint32_t iters; float seed; } push{64, 0.5f};
+  // A large GPU holds ~300k resident invocations; lavapipe runs a workgroup's invocations as
+  // 8-wide vectors on a thread per core and pays per workgroup, so there few groups and long
+  // loops measure the FMAs rather than the scheduling.
+  const uint32_t local = 64, groups = d.ctx().info().type == "cpu" ? 256 : 8192;
+  d.arena().reset();
   auto out = d.arena().alloc(size_t(local) * groups * 4);
-  const auto& p = d.pipes().get("fma_peak", kernels::get("fma_peak").code(), 1, sizeof(Push),
-                                std::vector<uint32_t>{local});
-  const double s = median_seconds([&] {
-    d.rec().begin();
-    d.rec().dispatch(p, {hvk::out(out)}, &push, sizeof(push), groups);
-    d.rec().submit();
-  }, 3);
-  // fma_peak.comp: 8 vec4 FMA chains per iteration.
-  return double(local) * groups * push.iters * 8 * 4 * 2 / s * 1e-9;
+  VkPeak best;
+  for (const uint32_t chains : {1u, 2u, 3u, 4u, 8u}) {
+    const auto& p = d.pipes().get("fma_peak", kernels::get("fma_peak").code(), 1, sizeof(Push),
+                                  std::vector<uint32_t>{local, chains});
+    auto once = [&] {
+      const auto t0 = std::chrono::steady_clock::now();
+      d.rec().begin();
+      d.rec().dispatch(p, {hvk::out(out)}, &push, sizeof(push), groups);
+      d.rec().submit();
+      return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    };
+    push.iters = 64;
+    double s = once();
+    while (s < 0.002 && push.iters < (1u << 22)) {
+      push.iters *= 2;
+      s = once();
+    }
+    for (int r = 0; r < 20; ++r) s = std::min(s, once());
+    // fma_peak.comp: 4 rounds of CHAINS vec4 FMAs per iteration.
+    const double g = double(local) * groups * push.iters * 4 * chains * 4 * 2 / s * 1e-9;
+    if (g > best.gflops) best = {g, chains, local * groups, push.iters};
+  }
+  return best;
+}
+
+std::string describe(const VkPeak& p) {
+  char b[160];
+  std::snprintf(b, sizeof b, "%u vec4 chains x %u invocations x %u iterations: %.1f GFLOP/s",
+                p.chains, p.invocations, p.iters, p.gflops);
+  return b;
 }
 
 struct Row {
@@ -203,15 +245,17 @@ void lbs(Ctx& c) {
 
 }  // namespace
 
-void run_kernels(const Options& o, Sink& out) {
+int run_kernels(const Options& o, Sink& out) {
   ops::Device d(o.device);
   const std::string dev = d.ctx().info().name, cpu_dev = cpu_device_name();
-  const double peak = fma_peak_vk(d), cpu_peak = cpu_fma_peak_gflops();
-  std::printf("vulkan device: %s (%s), FMA peak shader %.1f GFLOP/s\n", dev.c_str(),
-              d.ctx().info().type.c_str(), peak);
-  std::printf("cpu path: %s, FMA peak %.1f GFLOP/s\n", cpu_dev.c_str(), cpu_peak);
-  out.line({{"kind", "peak"}, {"device", dev}, {"backend", "vulkan"}, {"gflops", peak}});
-  out.line({{"kind", "peak"}, {"device", cpu_dev}, {"backend", "cpu"}, {"gflops", cpu_peak}});
+  // The peaks before and after the rows: the larger bounds them, the two show how the load on
+  // the machine changed meanwhile.
+  const VkPeak vk_before = fma_peak_vk(d);
+  const CpuPeak cpu_before = measure_cpu_peak();
+  std::printf("vulkan device: %s (%s), FMA peak shader before the rows: %s\n", dev.c_str(),
+              d.ctx().info().type.c_str(), describe(vk_before).c_str());
+  std::printf("cpu path: %s, FMA peak before the rows: %s\n", cpu_dev.c_str(),
+              describe(cpu_before).c_str());
 
   Ctx c{o, d, {}};
   matmuls(c);
@@ -219,20 +263,61 @@ void run_kernels(const Options& o, Sink& out) {
   layernorms(c);
   lbs(c);
 
+  const VkPeak vk_after = fma_peak_vk(d);
+  const CpuPeak cpu_after = measure_cpu_peak();
+  std::printf("vulkan FMA peak shader after the rows: %s\n", describe(vk_after).c_str());
+  std::printf("cpu FMA peak after the rows: %s\n", describe(cpu_after).c_str());
+  // HAPTIC_BENCH_PEAK_SCALE (a test hook, tests/py/test_bench_peak.py) scales both peaks, so a
+  // test can see a row above its peak fail.
+  const char* scale_env = std::getenv("HAPTIC_BENCH_PEAK_SCALE");
+  const double scale = scale_env ? std::atof(scale_env) : 1.0;
+  if (scale_env) std::printf("HAPTIC_BENCH_PEAK_SCALE: the peaks below are scaled by %g\n", scale);
+  const double peak = scale * std::max(vk_before.gflops, vk_after.gflops);
+  const double cpu_peak = scale * std::max(cpu_before.gflops, cpu_after.gflops);
+  double load[3] = {0, 0, 0};
+  getloadavg(load, 3);
+  std::printf("peaks used: vulkan %.1f GFLOP/s, cpu %.1f GFLOP/s (the larger of before and after); "
+              "load average %.2f %.2f %.2f on %d CPUs\n",
+              peak, cpu_peak, load[0], load[1], load[2], int(std::thread::hardware_concurrency()));
+  auto vk_json = [&](const VkPeak& p, const char* when) {
+    return nlohmann::json{{"kind", "peak"}, {"device", dev}, {"backend", "vulkan"}, {"when", when},
+                          {"gflops", p.gflops}, {"chains", p.chains},
+                          {"invocations", p.invocations}, {"iters", p.iters}};
+  };
+  auto cpu_json = [&](const CpuPeak& p, const char* when) {
+    return nlohmann::json{{"kind", "peak"}, {"device", cpu_dev}, {"backend", "cpu"},
+                          {"when", when}, {"gflops", p.gflops},
+                          {"median_burst_gflops", p.median_gflops}, {"isa", p.isa},
+                          {"lanes", p.lanes}, {"chains", p.chains}, {"threads", p.threads},
+                          {"ghz", p.ghz}, {"fma_per_cycle_per_thread", p.fma_per_cycle}};
+  };
+  out.line(vk_json(vk_before, "before"));
+  out.line(vk_json(vk_after, "after"));
+  out.line(cpu_json(cpu_before, "before"));
+  out.line(cpu_json(cpu_after, "after"));
+
+  int over = 0;
   std::printf("\n%-24s %-22s %11s %8s %6s %11s %8s %6s %8s %8s\n", "op", "shape", "vulkan us",
               "rate", "%peak", "cpu us", "rate", "%peak", "vk/cpu", "blas/eig");
   for (const Row& r : c.rows) {
     const double work = r.flops ? r.flops : r.bytes;
     const double vk = work / r.vk_s * 1e-9, cpu = work / r.cpu_s * 1e-9;
+    const double eig = r.eigen_s ? work / r.eigen_s * 1e-9 : 0;
     const char* unit = r.flops ? "gflops" : "gbps";
+    // A row whose rate (on either backend, either GEMM) is above its device's peak fails.
+    const bool vk_over = r.flops && vk > peak;
+    const bool cpu_over = r.flops && std::max(cpu, eig) > cpu_peak;
+    over += (vk_over ? 1 : 0) + (cpu_over ? 1 : 0);
     std::string ratio = r.eigen_s ? std::to_string(r.eigen_s / r.cpu_s).substr(0, 5) : "";
-    std::printf("%-24s %-22s %11.1f %8.2f %6.1f %11.1f %8.2f %6.1f %8.3f %8s%s\n", r.op.c_str(),
+    std::printf("%-24s %-22s %11.1f %8.2f %6.1f %11.1f %8.2f %6.1f %8.3f %8s%s%s%s\n", r.op.c_str(),
                 r.shape.c_str(), r.vk_s * 1e6, vk, r.flops ? 100 * vk / peak : 0.0, r.cpu_s * 1e6,
                 cpu, r.flops ? 100 * cpu / cpu_peak : 0.0, r.cpu_s / r.vk_s, ratio.c_str(),
-                r.flops ? "" : "  (GB/s)");
+                r.flops ? "" : "  (GB/s)", vk_over ? "  FAIL: vulkan above its peak" : "",
+                cpu_over ? "  FAIL: cpu above its peak" : "");
     nlohmann::json j = {{"kind", "kernel"}, {"op", r.op}, {"shape", r.shape}, {"device", dev},
                         {"backend", "vulkan"}, {"us", r.vk_s * 1e6}, {unit, vk},
-                        {"device_peak_gflops", peak}, {"vk_over_cpu_speed", r.cpu_s / r.vk_s}};
+                        {"device_peak_gflops", peak}, {"vk_over_cpu_speed", r.cpu_s / r.vk_s},
+                        {"above_peak", vk_over}};
     if (!r.flops) j["gflops"] = nullptr;
     out.line(j);
     j["device"] = cpu_dev;
@@ -240,6 +325,7 @@ void run_kernels(const Options& o, Sink& out) {
     j["us"] = r.cpu_s * 1e6;
     j[unit] = cpu;
     j["device_peak_gflops"] = cpu_peak;
+    j["above_peak"] = r.flops && cpu > cpu_peak;
     j.erase("vk_over_cpu_speed");
     if (r.eigen_s) j["gemm"] = ref::gemm_lib() == ref::GemmLib::OpenBlas ? "openblas" : "eigen";
     out.line(j);
@@ -247,10 +333,12 @@ void run_kernels(const Options& o, Sink& out) {
       j["device"] = "cpu (Eigen GEMM)";
       j["gemm"] = "eigen";
       j["us"] = r.eigen_s * 1e6;
-      j[unit] = work / r.eigen_s * 1e-9;
+      j[unit] = eig;
+      j["above_peak"] = eig > cpu_peak;
       out.line(j);
     }
   }
+  return over;
 }
 
 }  // namespace haptic::bench
