@@ -1,8 +1,11 @@
 // `haptic devices`: the Vulkan devices found, the features that matter to the engine, and which
 // one a run would use (discrete, then integrated, then virtual, then CPU; --device N or
-// HAPTIC_VK_DEVICE override).
+// HAPTIC_VK_DEVICE override), and the kernel self-check on that device: per kernel family the
+// variant a run uses and what each one tried did against the CPU reference.
 #include "engine/context.h"
 #include "host/command.h"
+#include "model/ops/device.h"
+#include "model/ops/kernel_self_check.h"
 
 #include <cstdio>
 #include <memory>
@@ -37,6 +40,13 @@ void list_devices(std::optional<uint32_t> want) {
   }
   std::printf("using device %u (* above)%s\n", chosen,
               want ? " as asked by --device" : std::getenv("HAPTIC_VK_DEVICE") ? " from HAPTIC_VK_DEVICE" : "");
+  // The set-up a run does: opening the device runs its self-check (a fallback prints its line
+  // on stderr; a family with no agreeing kernel throws, which the command reports).
+  o.device_index = chosen;
+  ops::Device dev(o);
+  const ops::SelfCheck& s = ops::self_check(dev);
+  std::printf("kernel self-check on device %u against the CPU reference (%.0f ms):\n", chosen, s.ms);
+  for (const auto& f : s.families) std::printf("  %s\n", ops::describe(f).c_str());
 }
 
 const Command kDevices("devices", [](CLI::App& app) {

@@ -1,5 +1,7 @@
 #include "model/ops/ops.h"
 
+#include "model/ops/kernel_self_check.h"
+
 #include <cstdlib>
 #include <stdexcept>
 #include <string>
@@ -32,7 +34,9 @@ void attention(Gpu& g, const Attention& a, const char* label) {
                      a.k_off % 4 == 0 && a.v_off % 4 == 0 && a.o_off % 4 == 0;
   // HAPTIC_ATTENTION_KERNEL=generic|rows forces one, for benchmarks comparing them.
   const char* force = std::getenv("HAPTIC_ATTENTION_KERNEL");
-  const bool rows = force ? std::string(force) == "rows" : g.ctx.info().type == "cpu";
+  // Unforced: what the device's self-check let through, where it ran.
+  const bool rows = force ? std::string(force) == "rows"
+                          : checked_attention_rows(g.ctx.info(), g.ctx.info().type == "cpu");
   if (rows && vec4s) {
     const hvk::Pipeline& p =
         g.pipeline("attention_rows", 4, sizeof(AttnPush), {64u, uint32_t(a.dh / 4)});

@@ -1,10 +1,13 @@
 #include "model/ops/device.h"
 
+#include "model/ops/kernel_self_check.h"
+
 namespace haptic::ops {
 
 Device::Device(const hvk::ContextOptions& options)
     : owned_(std::make_unique<hvk::Context>(options)), ctx_(owned_.get()) {
   init(true);
+  self_check(*this);  // once per device and process: a kernel that disagrees is not used
 }
 
 Device::Device(hvk::Context& ctx) : ctx_(&ctx) { init(false); }

@@ -11,6 +11,8 @@ namespace haptic::ops {
 class Device {
  public:
   // Opens the device chosen by `options` (see hvk::ContextOptions); pipelines cached on disk.
+  // Runs the kernel self-check (model/ops/kernel_self_check.h) the first time the process
+  // opens the device; throws where a kernel family has no variant that agrees with the CPU.
   explicit Device(const hvk::ContextOptions& options = {});
   // Borrows an open context (tests share one per process); pipelines not persisted.
   explicit Device(hvk::Context& ctx);

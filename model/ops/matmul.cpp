@@ -1,5 +1,7 @@
 #include "model/ops/ops.h"
 
+#include "model/ops/kernel_self_check.h"
+
 #include <stdexcept>
 
 namespace haptic::ops {
@@ -48,8 +50,9 @@ Plan plan(const Gpu& g, const Linear& a, uint32_t ldx) {
 MatmulKernel matmul_family(const hvk::DeviceInfo& d, MatmulKernel requested, bool w_f16) {
   const bool coop = w_f16 && d.coop_matmul_f16;
   switch (requested) {
-    case MatmulKernel::Auto:
-      return coop ? MatmulKernel::Coop : d.type == "cpu" ? MatmulKernel::Lanes : MatmulKernel::Tiled;
+    case MatmulKernel::Auto:  // what the device's self-check let through, where it ran
+      return checked_matmul(d, w_f16, coop ? MatmulKernel::Coop
+                                           : d.type == "cpu" ? MatmulKernel::Lanes : MatmulKernel::Tiled);
     case MatmulKernel::Coop:
       return coop ? MatmulKernel::Coop : MatmulKernel::Tiled;
     default:

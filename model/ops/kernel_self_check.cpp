@@ -1,0 +1,326 @@
+#include "model/ops/kernel_self_check.h"
+
+#include "model/io/array.h"
+#include "model/ops/device.h"
+#include "model/ref/ops_ref.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <functional>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <random>
+#include <sstream>
+#include <stdexcept>
+
+namespace haptic::ops {
+
+namespace {
+
+constexpr double kU = 5.9604644775390625e-8;  // 2^-24, float32's unit roundoff
+
+// What Auto uses per device while (and after) the check ran there; unset: the default.
+struct Choice {
+  std::optional<MatmulKernel> f32, f16;
+  std::optional<bool> rows;
+};
+
+std::mutex g_mu;                              // guards the two maps (held briefly)
+std::map<std::string, Choice> g_choice;       // by device key
+std::map<std::string, SelfCheck> g_result;
+std::mutex g_run_mu;                          // one check at a time
+
+// A device in this process: its index and name (the loader's list does not change).
+std::string key(const hvk::DeviceInfo& d) { return std::to_string(d.index) + ":" + d.name; }
+
+Choice choice_of(const hvk::DeviceInfo& d) {
+  std::lock_guard<std::mutex> l(g_mu);
+  auto it = g_choice.find(key(d));
+  return it == g_choice.end() ? Choice{} : it->second;
+}
+
+void set_choice(const hvk::DeviceInfo& d, const Choice& c) {
+  std::lock_guard<std::mutex> l(g_mu);
+  g_choice[key(d)] = c;
+}
+
+std::vector<float> rnd(size_t n, uint32_t seed, float lo, float hi) {
+  std::mt19937 g(seed);
+  std::uniform_real_distribution<float> u(lo, hi);
+  std::vector<float> v(n);
+  for (auto& x : v) x = u(g);
+  return v;
+}
+
+// The device side of one check: a small arena of its own (the device's is the caller's) and
+// the device's transfers and recorder.
+struct Bench {
+  Device& d;
+  hvk::Arena arena;
+  explicit Bench(Device& dev) : d(dev), arena(dev.ctx(), 4ull << 20) {}
+  hvk::Slice put(const void* p, size_t bytes) {
+    hvk::Slice s = arena.alloc(bytes);
+    d.xfer().upload(s, p, bytes);
+    return s;
+  }
+  hvk::Slice put(const std::vector<float>& v) { return put(v.data(), v.size() * 4); }
+  std::vector<float> get(const hvk::Slice& s, size_t n) {
+    std::vector<float> v(n);
+    d.xfer().download(s, v.data(), n * 4);
+    return v;
+  }
+};
+
+// The worst |got - want| / tol over the outputs; `corrupt` spoils one output first (the
+// forced failure), as a broken kernel would.
+double worst(std::vector<float> got, const std::vector<float>& want,
+             const std::vector<double>& tol, bool corrupt) {
+  if (corrupt) got[got.size() / 2] += 1.f + std::abs(got[got.size() / 2]);
+  double w = 0;
+  for (size_t i = 0; i < got.size(); ++i) {
+    const double e = std::abs(double(got[i]) - want[i]) / tol[i];
+    w = std::max(w, std::isfinite(e) ? e : 1e300);  // NaN or Inf from the device: a failure
+  }
+  return w;
+}
+
+// Y = X·Wᵀ + b at sizes off every tile (M 40: 16-row register blocks and a partial one; N 72:
+// a 64-wide tile and an edge; K 68: a multiple of 4 for the lanes kernel's vec4s, not of the
+// matrix units' 16 or the slabs' 32), the bias as the ViT's qkv (the same pipelines the
+// network creates). Tolerance per output, from the float32 dot product's rounding: both sides
+// round in different orders, a random walk of ~√K·u·Σ|x·w|; 8× that (the tests use 4× on the
+// kernels they run; a device may contract and order sums differently) plus 4 ulp of the result;
+// the matrix-unit kernel also rounds X to fp16 (2^-11 relative) on the way in. A kernel that
+// drops or misplaces one product term misses by |x·w| ~ Σ|x·w|/K, over 50× this.
+double check_matmul(Bench& b, bool f16, bool coop, bool corrupt) {
+  const int M = 40, N = 72, K = 68;
+  auto X = rnd(size_t(M) * K, 11, -1.f, 1.f), W = rnd(size_t(N) * K, 12, -0.5f, 0.5f),
+       bias = rnd(N, 13, -1.f, 1.f);
+  std::vector<uint16_t> Wh;
+  if (f16) {
+    Wh.resize(W.size());
+    for (size_t i = 0; i < W.size(); ++i) W[i] = half_to_float(Wh[i] = float_to_half(W[i]));
+  }
+  std::vector<float> want(size_t(M) * N);
+  ref::linear(X.data(), W.data(), bias.data(), want.data(), M, N, K, ref::Act::None, nullptr);
+  b.arena.reset();
+  Linear l;
+  l.x = b.put(X);
+  l.w = f16 ? b.put(Wh.data(), Wh.size() * 2) : b.put(W);
+  l.w_f16 = f16;
+  l.b = b.put(bias);
+  l.y = b.put(std::vector<float>(want.size(), 0.f));
+  l.M = M; l.N = N; l.K = K;
+  b.d.rec().begin();
+  linear(b.d.gpu(), l, "self-check matmul");
+  b.d.rec().submit();
+  std::vector<double> tol(want.size());
+  for (int m = 0; m < M; ++m)
+    for (int n = 0; n < N; ++n) {
+      double s = 0;
+      for (int k = 0; k < K; ++k) s += std::abs(double(X[size_t(m) * K + k]) * W[size_t(n) * K + k]);
+      const size_t i = size_t(m) * N + n;
+      tol[i] = 8 * std::sqrt(double(K)) * kU * s + 4 * kU * std::abs(want[i]) + 1e-30;
+      if (coop) tol[i] += std::ldexp(s, -11);
+    }
+  return worst(b.get(l.y, want.size()), want, tol, corrupt);
+}
+
+// One image's ViT attention rows in small: 2 heads of the ViT's 80 dimensions (its pipeline),
+// 5 queries over 7 keys, Q, K, V interleaved as the qkv matmul writes them. Outputs are convex
+// combinations of V (|v| <= 2); the logits (|q·k·scale| <= 4·√dh) carry a dh-term dot
+// product's rounding into the weights: 8·√dh·u·max|v|·(1 + max|logit|), as tests/test_ops_vk.
+double check_attention(Bench& b, bool corrupt) {
+  const int heads = 2, dh = 80, Lq = 5, Lk = 7, inner = heads * dh, ld = 3 * inner;
+  auto q = rnd(size_t(Lq) * ld, 21, -2.f, 2.f), kv = rnd(size_t(Lk) * ld, 22, -2.f, 2.f);
+  const float scale = 1.f / std::sqrt(float(dh));
+  std::vector<float> want(size_t(Lq) * inner);
+  ref::attention(q.data(), ld, kv.data() + inner, ld, kv.data() + 2 * inner, ld, want.data(),
+                 inner, 1, heads, Lq, Lk, dh, scale);
+  b.arena.reset();
+  Attention a;
+  a.q = b.put(q); a.ldq = ld;
+  a.k = b.put(kv); a.k_off = inner; a.ldk = ld;
+  a.v = a.k; a.v_off = 2 * inner; a.ldv = ld;
+  a.o = b.put(std::vector<float>(want.size(), 0.f));
+  a.heads = heads; a.Lq = Lq; a.Lk = Lk; a.dh = dh; a.scale = scale;
+  b.d.rec().begin();
+  attention(b.d.gpu(), a, "self-check attention");
+  b.d.rec().submit();
+  const double t = 8 * std::sqrt(double(dh)) * kU * 2.0 * (1 + 4 * std::sqrt(double(dh)));
+  return worst(b.get(a.o, want.size()), want, std::vector<double>(want.size(), t), corrupt);
+}
+
+// Three rows of the ViT's 1280 columns (its pipeline), offset mean on purpose. Normalised
+// values are O(3); mean and variance are sums of `cols` terms: 2·√cols·u·4 plus 8 ulp of the
+// largest output, as tests/test_ops_vk.
+double check_layernorm(Bench& b, bool corrupt) {
+  const int rows = 3, cols = 1280;
+  auto x = rnd(size_t(rows) * cols, 31, -3.f, 5.f), g = rnd(cols, 32, -1.f, 1.f),
+       be = rnd(cols, 33, -1.f, 1.f);
+  std::vector<float> want(x.size());
+  ref::layernorm(x.data(), g.data(), be.data(), want.data(), rows, cols, 1e-6f);
+  b.arena.reset();
+  auto sx = b.put(x), sg = b.put(g), sb = b.put(be), sy = b.put(std::vector<float>(x.size(), 0.f));
+  b.d.rec().begin();
+  layernorm(b.d.gpu(), sx, sg, sb, sy, rows, cols, 1e-6f, 0, 0, 0, 0, "self-check layernorm");
+  b.d.rec().submit();
+  double mx = 0;
+  for (float v : want) mx = std::max(mx, double(std::abs(v)));
+  const double t = 2 * std::sqrt(double(cols)) * kU * 4.0 + 8 * kU * mx;
+  return worst(b.get(sy, want.size()), want, std::vector<double>(want.size(), t), corrupt);
+}
+
+// A variant: its name and how Auto is pointed at it while it runs.
+struct Variant {
+  std::string name;
+  std::optional<MatmulKernel> mm;
+  std::optional<bool> rows;
+};
+
+std::set<std::string> forced_from_env() {
+  std::set<std::string> s;
+  const char* e = std::getenv("HAPTIC_SELF_CHECK_FORCE_FAIL");
+  if (!e) return s;
+  std::stringstream ss(e);
+  for (std::string v; std::getline(ss, v, ',');)
+    if (!v.empty()) s.insert(v);
+  return s;
+}
+
+}  // namespace
+
+namespace {
+
+// The check itself; the caller holds g_run_mu.
+SelfCheck run_locked(Device& d, const std::set<std::string>& force_fail) {
+  const hvk::DeviceInfo& info = d.ctx().info();
+  const auto t0 = std::chrono::steady_clock::now();
+  const bool cpu = info.type == "cpu";
+  using MK = MatmulKernel;
+  struct Family {
+    const char* name;
+    std::vector<Variant> variants;
+    std::function<double(Bench&, const Variant&, bool)> run;
+  };
+  std::vector<Family> fams;
+  fams.push_back({"matmul f32",
+                  {cpu ? Variant{"matmul_lanes", MK::Lanes, {}} : Variant{"matmul_tiled", MK::Tiled, {}},
+                   Variant{"matmul_generic", MK::Generic, {}}},
+                  [](Bench& b, const Variant&, bool c) { return check_matmul(b, false, false, c); }});
+  std::vector<Variant> f16;
+  if (info.coop_matmul_f16) f16.push_back({"matmul_coop", MK::Coop, {}});
+  f16.push_back(cpu ? Variant{"matmul_lanes_f16w", MK::Lanes, {}} : Variant{"matmul_tiled_f16w", MK::Tiled, {}});
+  f16.push_back({"matmul_generic_f16w", MK::Generic, {}});
+  fams.push_back({"matmul f16w", f16, [](Bench& b, const Variant& v, bool c) {
+                    return check_matmul(b, true, v.mm == MK::Coop, c);
+                  }});
+  std::vector<Variant> at;
+  if (cpu) at.push_back({"attention_rows", {}, true});
+  at.push_back({"attention_generic", {}, false});
+  fams.push_back({"attention", at, [](Bench& b, const Variant&, bool c) { return check_attention(b, c); }});
+  fams.push_back({"layernorm", {{"layernorm", {}, {}}},
+                  [](Bench& b, const Variant&, bool c) { return check_layernorm(b, c); }});
+
+  Bench bench(d);
+  Choice choice;
+  set_choice(info, choice);
+  SelfCheck res;
+  res.device = info.name;
+  for (const Family& f : fams) {
+    FamilyCheck fc;
+    fc.family = f.name;
+    for (const Variant& v : f.variants) {
+      Choice trial = choice;  // Auto points at this variant while it runs
+      if (v.mm) (std::string(f.name) == "matmul f16w" ? trial.f16 : trial.f32) = v.mm;
+      if (v.rows) trial.rows = v.rows;
+      set_choice(info, trial);
+      VariantCheck vc;
+      vc.variant = v.name;
+      vc.error_over_tolerance = f.run(bench, v, force_fail.count(v.name) > 0);
+      vc.pass = vc.error_over_tolerance <= 1.0;
+      fc.tried.push_back(vc);
+      if (vc.pass) {
+        choice = trial;
+        fc.used = v.name;
+        break;
+      }
+    }
+    set_choice(info, choice);
+    std::string bad;
+    for (const auto& t : fc.tried)
+      if (!t.pass) {
+        char e[64];
+        std::snprintf(e, sizeof e, " fails (worst error %.3g x tolerance)", t.error_over_tolerance);
+        bad += (bad.empty() ? "" : ", ") + t.variant + e;
+      }
+    if (fc.used.empty())
+      throw std::runtime_error("kernel self-check on " + info.name + ": no " + f.name +
+                               " kernel agrees with the CPU reference: " + bad +
+                               "; run on the CPU path (--backend cpu) or another --device");
+    if (fc.fell_back())  // the one line a fallback prints
+      std::fprintf(stderr, "haptic: kernel self-check on %s: %s: %s against the CPU reference; using %s\n",
+                   info.name.c_str(), f.name, bad.c_str(), fc.used.c_str());
+    res.families.push_back(fc);
+  }
+  res.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  std::lock_guard<std::mutex> l(g_mu);
+  g_result[key(info)] = res;
+  return res;
+}
+
+}  // namespace
+
+SelfCheck run_self_check(Device& d, const std::set<std::string>& force_fail) {
+  std::lock_guard<std::mutex> run(g_run_mu);
+  return run_locked(d, force_fail);
+}
+
+const SelfCheck& self_check(Device& d) {
+  std::lock_guard<std::mutex> run(g_run_mu);
+  const std::string k = key(d.ctx().info());
+  {
+    std::lock_guard<std::mutex> l(g_mu);
+    auto it = g_result.find(k);
+    if (it != g_result.end()) return it->second;
+  }
+  run_locked(d, forced_from_env());
+  std::lock_guard<std::mutex> l(g_mu);
+  return g_result.at(k);
+}
+
+void forget_self_checks() {
+  std::lock_guard<std::mutex> run(g_run_mu);
+  std::lock_guard<std::mutex> l(g_mu);
+  g_choice.clear();
+  g_result.clear();
+}
+
+MatmulKernel checked_matmul(const hvk::DeviceInfo& d, bool w_f16, MatmulKernel preferred) {
+  const Choice c = choice_of(d);
+  const auto& k = w_f16 ? c.f16 : c.f32;
+  return k ? *k : preferred;
+}
+
+bool checked_attention_rows(const hvk::DeviceInfo& d, bool preferred) {
+  const Choice c = choice_of(d);
+  return c.rows ? *c.rows : preferred;
+}
+
+std::string describe(const FamilyCheck& f) {
+  std::string s = f.family + ": uses " + (f.used.empty() ? "none" : f.used) + " |";
+  for (size_t i = 0; i < f.tried.size(); ++i) {
+    char b[128];
+    std::snprintf(b, sizeof b, "%s %s %s (worst error %.2g x tolerance)", i ? "," : "",
+                  f.tried[i].variant.c_str(), f.tried[i].pass ? "pass" : "FAIL",
+                  f.tried[i].error_over_tolerance);
+    s += b;
+  }
+  return s;
+}
+
+}  // namespace haptic::ops

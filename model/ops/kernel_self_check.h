@@ -1,0 +1,67 @@
+#pragma once
+// Trust on hardware no test has run on: when a device is set up, each kernel family the
+// device will use runs once on a small fixed problem against its CPU twin (model/ref); a
+// variant that disagrees is not used on that device for the rest of the process, the next one
+// of its family is checked and used instead (one line on stderr says so), and a family with
+// no variant left stops the set-up with an error. Auto (ops::MatmulKernel::Auto, attention's
+// per-device choice) then resolves to what passed; a kernel forced by the caller is used as
+// asked. `haptic devices` prints the result.
+//
+// Families and their variants, best first (only those the device can run):
+//   matmul f32:   lanes (CPU devices) or tiled (GPUs), then generic
+//   matmul f16w:  coop (matrix units), then lanes or tiled, then generic (fp16 weights;
+//                 names matmul_coop, matmul_lanes_f16w, ...)
+//   attention:    rows (CPU devices), then generic
+//   layernorm:    layernorm
+// HAPTIC_SELF_CHECK_FORCE_FAIL=<variant>[,<variant>...] (e.g. matmul_lanes) corrupts those
+// variants' results before the comparison, to test the fallback.
+#include "engine/context.h"
+#include "model/ops/ops.h"
+
+#include <set>
+#include <string>
+#include <vector>
+
+namespace haptic::ops {
+
+class Device;
+
+struct VariantCheck {
+  std::string variant;      // "matmul_lanes", "matmul_coop_f16w", "attention_rows", ...
+  bool pass = false;
+  double error_over_tolerance = 0;  // worst output's |error| / its tolerance
+};
+
+struct FamilyCheck {
+  std::string family;               // "matmul f32", "matmul f16w", "attention", "layernorm"
+  std::string used;                 // the variant Auto uses on the device
+  std::vector<VariantCheck> tried;  // best first, until one passed
+  bool fell_back() const { return tried.size() > 1; }
+};
+
+struct SelfCheck {
+  std::string device;
+  std::vector<FamilyCheck> families;
+  double ms = 0;  // wall time of the whole check, pipeline creation included
+};
+
+// The device's self-check: run at the first call for the device in this process (forced
+// failures from HAPTIC_SELF_CHECK_FORCE_FAIL), the same result afterwards. Throws
+// std::runtime_error when a family has no variant that agrees with the CPU reference.
+const SelfCheck& self_check(Device& d);
+
+// Runs the check now with these variants' results corrupted, replacing any earlier result
+// for the device (tests).
+SelfCheck run_self_check(Device& d, const std::set<std::string>& force_fail);
+
+// Forgets every device's result: Auto resolves as if no check had run (tests).
+void forget_self_checks();
+
+// What Auto resolves to on a device: the self-check's choice where it ran, else `preferred`.
+MatmulKernel checked_matmul(const hvk::DeviceInfo& d, bool w_f16, MatmulKernel preferred);
+bool checked_attention_rows(const hvk::DeviceInfo& d, bool preferred);
+
+// "matmul f32: matmul_lanes (pass, error 0.02 of tolerance)"
+std::string describe(const FamilyCheck& f);
+
+}  // namespace haptic::ops

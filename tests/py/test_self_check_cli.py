@@ -1,0 +1,61 @@
+"""`haptic devices` shows the kernel self-check (issue 17): per family the variant a run uses and
+how each tried variant did against the CPU reference; with a variant forced to disagree
+(HAPTIC_SELF_CHECK_FORCE_FAIL) the family falls back to its next variant, exactly one line on
+stderr says so, and a family with no variant left makes the command fail with a clear error."""
+import os
+import subprocess
+import sys
+
+BIN = os.environ.get("HAPTIC_BIN")
+if not BIN or not os.path.exists(BIN):
+    print("SKIP: HAPTIC_BIN is not set (the haptic program is not built)")
+    sys.exit(77)
+
+failures = []
+
+
+def check(ok, what):
+    if not ok:
+        failures.append(what)
+        print("FAILED:", what)
+
+
+def devices(force=None):
+    env = dict(os.environ)
+    env.pop("HAPTIC_SELF_CHECK_FORCE_FAIL", None)
+    if force:
+        env["HAPTIC_SELF_CHECK_FORCE_FAIL"] = force
+    p = subprocess.run([BIN, "devices"], capture_output=True, text=True, env=env, timeout=600)
+    print(f"--- haptic devices (force {force}): exit {p.returncode}\n{p.stdout}{p.stderr}")
+    return p
+
+
+p = devices()
+check(p.returncode == 0, "haptic devices exits 0")
+check("kernel self-check on device" in p.stdout, "it prints the self-check")
+fams = {}
+for line in p.stdout.splitlines():
+    for f in ("matmul f32", "matmul f16w", "attention", "layernorm"):
+        if line.strip().startswith(f + ":"):
+            fams[f] = line.strip()
+check(len(fams) == 4, f"all four families shown: {sorted(fams)}")
+check(all(" pass " in l and "FAIL" not in l for l in fams.values()), "every family passes unforced")
+check("kernel self-check" not in p.stderr, "no fallback line unforced")
+cpu = "matmul_lanes " in fams.get("matmul f32", "")
+bad = "matmul_lanes" if cpu else "matmul_tiled"
+
+p = devices(bad)
+check(p.returncode == 0, "a fallback still exits 0")
+lines = [l for l in p.stderr.splitlines() if "kernel self-check" in l]
+check(len(lines) == 1, f"exactly one line says so: {lines}")
+check(lines and bad in lines[0] and "using matmul_generic" in lines[0], "it names the failing and the used variant")
+check(f"matmul f32: uses matmul_generic | {bad} FAIL" in p.stdout, "devices shows the fallback")
+
+p = devices("layernorm")
+check(p.returncode != 0, "no layernorm kernel left: the command fails")
+check("no layernorm kernel agrees with the CPU reference" in p.stderr, "with an error that says why")
+
+if failures:
+    print(f"{len(failures)} check(s) failed")
+    sys.exit(1)
+print("ok")
