@@ -6,6 +6,7 @@
 // (test_main fails a test on any message).
 #include "tests/vk_harness.h"
 
+#include "model/ops/detector_ops.h"
 #include "model/ops/kernel_self_check.h"
 #include "model/ref/ops_ref.h"
 
@@ -48,7 +49,7 @@ TEST_F(SelfCheckTest, EveryFamilyPassesAsTheDeviceComes) {
   const ops::SelfCheck again = ops::run_self_check(h.dev, {});
   std::printf("self-check on %s: %.1f ms, %.1f ms with its pipelines made\n", s.device.c_str(),
               s.ms, again.ms);
-  ASSERT_EQ(s.families.size(), 4u);
+  ASSERT_EQ(s.families.size(), 5u);
   for (const auto& f : s.families) {
     std::printf("  %s\n", ops::describe(f).c_str());
     EXPECT_EQ(f.tried.size(), 1u) << f.family;
@@ -60,8 +61,23 @@ TEST_F(SelfCheckTest, EveryFamilyPassesAsTheDeviceComes) {
   EXPECT_EQ(family(s, "matmul f16w").used,
             info.coop_matmul_f16 ? "matmul_coop" : cpu() ? "matmul_lanes_f16w" : "matmul_tiled_f16w");
   EXPECT_EQ(family(s, "attention").used, cpu() ? "attention_rows" : "attention_generic");
+  EXPECT_EQ(family(s, "conv").used, cpu() ? "conv_lanes" : "conv_tiled");
   EXPECT_EQ(ops::matmul_family(info, ops::MatmulKernel::Auto, false),
             cpu() ? ops::MatmulKernel::Lanes : ops::MatmulKernel::Tiled);
+}
+
+// The detector's conv family: each shape is the other's fallback.
+TEST_F(SelfCheckTest, ForcedConvMismatchFallsBackToTheOtherShape) {
+  const std::string bad = cpu() ? "conv_lanes" : "conv_tiled";
+  testing::internal::CaptureStderr();
+  const ops::SelfCheck s = ops::run_self_check(h.dev, {bad});
+  const std::string err = testing::internal::GetCapturedStderr();
+  EXPECT_EQ(lines(err), 1u) << err;
+  const std::string other = cpu() ? "conv_tiled" : "conv_lanes";
+  EXPECT_NE(err.find("using " + other), std::string::npos) << err;
+  EXPECT_EQ(family(s, "conv").used, other);
+  EXPECT_EQ(ops::conv_family(vk().info(), ops::ConvKernel::Auto),
+            cpu() ? ops::ConvKernel::Tiled : ops::ConvKernel::Lanes);
 }
 
 // The model's decoder-like shape on Auto after a forced matmul failure: the fallback kernel

@@ -1,6 +1,7 @@
 // CONV_2D and DEPTHWISE_CONV_2D of the detector graphs (kernels/conv2d_lp.comp,
 // conv2d_tiled.comp, depthwise.comp).
 #include "model/ops/detector_ops.h"
+#include "model/ops/kernel_self_check.h"
 
 #include <algorithm>
 #include <stdexcept>
@@ -73,7 +74,8 @@ std::pair<uint32_t, uint32_t> rows_yz(const Gpu& g, uint64_t rows) {
 
 ConvKernel conv_family(const hvk::DeviceInfo& d, ConvKernel requested) {
   if (requested != ConvKernel::Auto) return requested;
-  return d.type == "cpu" ? ConvKernel::Lanes : ConvKernel::Tiled;
+  // What the device's self-check let through, where it ran.
+  return checked_conv(d, d.type == "cpu" ? ConvKernel::Lanes : ConvKernel::Tiled);
 }
 
 void conv2d(Gpu& g, const Conv2D& a, const char* label) {

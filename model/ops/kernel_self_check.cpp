@@ -1,7 +1,9 @@
 #include "model/ops/kernel_self_check.h"
 
 #include "model/io/array.h"
+#include "model/ops/detector_ops.h"
 #include "model/ops/device.h"
+#include "model/ref/conv_ref.h"
 #include "model/ref/ops_ref.h"
 
 #include <algorithm>
@@ -27,6 +29,7 @@ constexpr double kU = 5.9604644775390625e-8;  // 2^-24, float32's unit roundoff
 struct Choice {
   std::optional<MatmulKernel> f32, f16;
   std::optional<bool> rows;
+  std::optional<ConvKernel> conv;
 };
 
 std::mutex g_mu;                              // guards the two maps (held briefly)
@@ -175,11 +178,67 @@ double check_layernorm(Bench& b, bool corrupt) {
   return worst(b.get(sy, want.size()), want, std::vector<double>(want.size(), t), corrupt);
 }
 
+// The detector's convolutions in small: a 3×3 SAME conv of 8 to 24 channels (below 128, the
+// lanes kernel's pixel blocks; I % 4 == 0, its vec4 loads) and a 3×3 stride-2 depthwise of 16
+// channels, both with a bias, fp16 filters (what both sides see). Tolerance per output as
+// the matmul's for its n-term sum (n = 72 and 9), Σ|x·w| from the reference on |x| and |w|.
+double check_conv(Bench& b, bool corrupt) {
+  using tflite::Activation;
+  using tflite::Padding;
+  auto halves = [](std::vector<float>& w) {
+    std::vector<uint16_t> h(w.size() + (w.size() & 1), 0);
+    for (size_t i = 0; i < w.size(); ++i) w[i] = half_to_float(h[i] = float_to_half(w[i]));
+    return h;
+  };
+  auto absv = [](std::vector<float> v) {
+    for (float& x : v) x = std::abs(x);
+    return v;
+  };
+  double w_all = 0;
+  for (const bool dw : {false, true}) {
+    const int C = dw ? 16 : 8, O = dw ? 16 : 24, k = 3, stride = dw ? 2 : 1;
+    const ref::Nhwc xs{1, 9, 11, C};
+    const ref::Window win{k, k, stride, stride, Padding::Same, Activation::None};
+    const ref::Nhwc ys{1, ref::tflite_axis(xs.h, k, stride, win.padding).out,
+                       ref::tflite_axis(xs.w, k, stride, win.padding).out, O};
+    auto x = rnd(xs.size(), dw ? 41 : 42, -1.f, 1.f), bias = rnd(O, 43, -1.f, 1.f);
+    auto w = rnd(size_t(dw ? 1 : O) * k * k * C, dw ? 44 : 45, -0.5f, 0.5f);
+    const std::vector<uint16_t> wh = halves(w);
+    std::vector<float> want(ys.size()), sum_abs(ys.size());
+    const auto ax = absv(x), aw = absv(w);
+    if (dw) {
+      ref::depthwise_conv2d(x.data(), xs, w.data(), bias.data(), want.data(), ys, win);
+      ref::depthwise_conv2d(ax.data(), xs, aw.data(), nullptr, sum_abs.data(), ys, win);
+    } else {
+      ref::conv2d(x.data(), xs, w.data(), bias.data(), want.data(), ys, win);
+      ref::conv2d(ax.data(), xs, aw.data(), nullptr, sum_abs.data(), ys, win);
+    }
+    b.arena.reset();
+    const hvk::Slice xd = b.put(x), wd = b.put(wh.data(), wh.size() * 2),
+                     yd = b.put(std::vector<float>(ys.size(), 0.f));
+    Epilogue ep;
+    ep.bias = b.put(bias);
+    b.d.rec().begin();
+    if (dw)
+      depthwise_conv2d(b.d.gpu(), {xd, xs, wd, yd, ys, win, ep, ConvKernel::Auto}, "self-check depthwise");
+    else
+      conv2d(b.d.gpu(), {xd, xs, wd, yd, ys, win, ep, ConvKernel::Auto}, "self-check conv2d");
+    b.d.rec().submit();
+    const double n = dw ? k * k : double(k) * k * C;
+    std::vector<double> tol(ys.size());
+    for (size_t i = 0; i < tol.size(); ++i)
+      tol[i] = 8 * std::sqrt(n) * kU * sum_abs[i] + 4 * kU * (std::abs(want[i]) + std::abs(bias[i % O])) + 1e-30;
+    w_all = std::max(w_all, worst(b.get(yd, ys.size()), want, tol, corrupt && !dw));
+  }
+  return w_all;
+}
+
 // A variant: its name and how Auto is pointed at it while it runs.
 struct Variant {
   std::string name;
   std::optional<MatmulKernel> mm;
   std::optional<bool> rows;
+  std::optional<ConvKernel> conv;
 };
 
 std::set<std::string> forced_from_env() {
@@ -223,8 +282,12 @@ SelfCheck run_locked(Device& d, const std::set<std::string>& force_fail) {
   if (cpu) at.push_back({"attention_rows", {}, true});
   at.push_back({"attention_generic", {}, false});
   fams.push_back({"attention", at, [](Bench& b, const Variant&, bool c) { return check_attention(b, c); }});
-  fams.push_back({"layernorm", {{"layernorm", {}, {}}},
+  fams.push_back({"layernorm", {{"layernorm", {}, {}, {}}},
                   [](Bench& b, const Variant&, bool c) { return check_layernorm(b, c); }});
+  // The detector's: each of the two shapes serves the other device kind too, only slower.
+  const Variant lanes{"conv_lanes", {}, {}, ConvKernel::Lanes}, tiled{"conv_tiled", {}, {}, ConvKernel::Tiled};
+  fams.push_back({"conv", cpu ? std::vector<Variant>{lanes, tiled} : std::vector<Variant>{tiled, lanes},
+                  [](Bench& b, const Variant&, bool c) { return check_conv(b, c); }});
 
   Bench bench(d);
   Choice choice;
@@ -238,6 +301,7 @@ SelfCheck run_locked(Device& d, const std::set<std::string>& force_fail) {
       Choice trial = choice;  // Auto points at this variant while it runs
       if (v.mm) (std::string(f.name) == "matmul f16w" ? trial.f16 : trial.f32) = v.mm;
       if (v.rows) trial.rows = v.rows;
+      if (v.conv) trial.conv = v.conv;
       set_choice(info, trial);
       VariantCheck vc;
       vc.variant = v.name;
@@ -309,6 +373,11 @@ MatmulKernel checked_matmul(const hvk::DeviceInfo& d, bool w_f16, MatmulKernel p
 bool checked_attention_rows(const hvk::DeviceInfo& d, bool preferred) {
   const Choice c = choice_of(d);
   return c.rows ? *c.rows : preferred;
+}
+
+ConvKernel checked_conv(const hvk::DeviceInfo& d, ConvKernel preferred) {
+  const Choice c = choice_of(d);
+  return c.conv ? *c.conv : preferred;
 }
 
 std::string describe(const FamilyCheck& f) {

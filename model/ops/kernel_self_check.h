@@ -13,9 +13,12 @@
 //                 names matmul_coop, matmul_lanes_f16w, ...)
 //   attention:    rows (CPU devices), then generic
 //   layernorm:    layernorm
+//   conv:         lanes (CPU devices) or tiled (GPUs), then the other (the detector's conv2d
+//                 and depthwise)
 // HAPTIC_SELF_CHECK_FORCE_FAIL=<variant>[,<variant>...] (e.g. matmul_lanes) corrupts those
 // variants' results before the comparison, to test the fallback.
 #include "engine/context.h"
+#include "model/ops/detector_ops.h"
 #include "model/ops/ops.h"
 
 #include <set>
@@ -33,7 +36,7 @@ struct VariantCheck {
 };
 
 struct FamilyCheck {
-  std::string family;               // "matmul f32", "matmul f16w", "attention", "layernorm"
+  std::string family;               // "matmul f32", "matmul f16w", "attention", "layernorm", "conv"
   std::string used;                 // the variant Auto uses on the device
   std::vector<VariantCheck> tried;  // best first, until one passed
   bool fell_back() const { return tried.size() > 1; }
@@ -60,6 +63,7 @@ void forget_self_checks();
 // What Auto resolves to on a device: the self-check's choice where it ran, else `preferred`.
 MatmulKernel checked_matmul(const hvk::DeviceInfo& d, bool w_f16, MatmulKernel preferred);
 bool checked_attention_rows(const hvk::DeviceInfo& d, bool preferred);
+ConvKernel checked_conv(const hvk::DeviceInfo& d, ConvKernel preferred);
 
 // "matmul f32: matmul_lanes (pass, error 0.02 of tolerance)"
 std::string describe(const FamilyCheck& f);

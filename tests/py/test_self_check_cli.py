@@ -35,10 +35,10 @@ check(p.returncode == 0, "haptic devices exits 0")
 check("kernel self-check on device" in p.stdout, "it prints the self-check")
 fams = {}
 for line in p.stdout.splitlines():
-    for f in ("matmul f32", "matmul f16w", "attention", "layernorm"):
+    for f in ("matmul f32", "matmul f16w", "attention", "layernorm", "conv"):
         if line.strip().startswith(f + ":"):
             fams[f] = line.strip()
-check(len(fams) == 4, f"all four families shown: {sorted(fams)}")
+check(len(fams) == 5, f"all five families shown: {sorted(fams)}")
 check(all(" pass " in l and "FAIL" not in l for l in fams.values()), "every family passes unforced")
 check("kernel self-check" not in p.stderr, "no fallback line unforced")
 cpu = "matmul_lanes " in fams.get("matmul f32", "")
