@@ -109,7 +109,7 @@ void matmuls(Ctx& c) {
       {Mv, 5120, 1280, true, false, false, "vit fc1+gelu"},
       {Mv, 1280, 5120, false, true, false, "vit fc2+res"},
       {Mv, 5120, 1280, true, false, true, "vit fc1+gelu f16w"},
-      {c.o.images / 2 * 192, 6144, 1280, false, false, false, "dec to_kv x6 blocks"},
+      {std::max(1, c.o.images / 2) * 192, 6144, 1280, false, false, false, "dec to_kv x6 blocks"},
       {8, 512, 1024, false, false, false, "dec to_q"},
       {8, 1024, 512, false, true, false, "dec to_out+res"},
       {8, 1024, 1024, true, false, false, "dec ff1+gelu"},
