@@ -46,3 +46,16 @@ foreach(src IN LISTS HAPTIC_PY_TESTS)
   # A Python test that prints "SKIP:" and exits 77 has skipped (e.g. fixtures absent).
   set_tests_properties(py_${name} PROPERTIES ENVIRONMENT "${env}" SKIP_RETURN_CODE 77 TIMEOUT 1200)
 endforeach()
+
+# The network on the kernel self-check's fallbacks (issue 17): the matmul and attention variants a
+# device prefers (lanes / tiled / coop, rows) forced to disagree at set-up, so the model runs on
+# the next ones (generic), and must still match the CPU reference (test_kernel_self_check proves
+# the variable reaches the set-up's check).
+if(TARGET test_network_vk)
+  add_test(NAME network_vk_on_self_check_fallbacks
+           COMMAND test_network_vk
+                   --gtest_filter=Windows/NetworkVk.MatchesCpuReference/B1T1:Windows/NetworkVk.MatchesCpuReference/B1T4_f16)
+  set(env ${HAPTIC_TEST_ENV}
+      "HAPTIC_SELF_CHECK_FORCE_FAIL=matmul_lanes,matmul_lanes_f16w,matmul_tiled,matmul_tiled_f16w,matmul_coop,attention_rows")
+  set_tests_properties(network_vk_on_self_check_fallbacks PROPERTIES ENVIRONMENT "${env}" TIMEOUT 1200)
+endif()
