@@ -17,6 +17,9 @@
 //                 and depthwise)
 // HAPTIC_SELF_CHECK_FORCE_FAIL=<variant>[,<variant>...] (e.g. matmul_lanes) corrupts those
 // variants' results before the comparison, to test the fallback.
+// Cost, measured on lavapipe (2-core EPYC, load ~10): 16 ms of dispatches once the pipelines
+// exist; creating them 1.5-2 s, most of which the network would spend anyway (the problems use
+// the ViT's specialisations: bias-only matmul blocks, 80-dimension heads, 1280 columns).
 #include "engine/context.h"
 #include "model/ops/detector_ops.h"
 #include "model/ops/ops.h"
