@@ -29,7 +29,14 @@ pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED)
 find_program(GLSLANG_VALIDATOR glslangValidator REQUIRED)
-find_package(Python3 COMPONENTS Interpreter)
+# Debian's python3 (numpy, torch, OpenCV, pytest) runs the Python tests, and the haptic_vk
+# module is built against its headers (host/python); another interpreter first on PATH (pyenv)
+# would give a module that python cannot import.
+set(HAPTIC_PYTHON "/usr/bin/python3" CACHE FILEPATH "python with numpy (and torch) for the tests and the haptic_vk module")
+if(NOT DEFINED Python3_EXECUTABLE AND EXISTS "${HAPTIC_PYTHON}")
+  set(Python3_EXECUTABLE "${HAPTIC_PYTHON}")
+endif()
+find_package(Python3 COMPONENTS Interpreter OPTIONAL_COMPONENTS Development.Module)
 
 # Test data from the official implementation is kept in tests/fixtures (the two files over
 # 2 MB in parts) and assembled into the build folder; HAPTIC_FIXTURES_DIR may point elsewhere

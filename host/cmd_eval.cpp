@@ -1,7 +1,6 @@
 // `haptic eval`: trajectory metrics (SPEC §7) of `haptic run` outputs against ground truth.
 #include "host/command.h"
-#include "host/metrics/eval_files.h"
-#include "host/metrics/trajectory_metrics.h"
+#include "host/metrics/eval_report.h"
 #include "model/io/array.h"
 #include "model/io/atomic_file.h"
 
@@ -42,22 +41,6 @@ out of that mean; where no clip defines it the value is null in JSON and '-' in 
 Lengths are in --units (ACC-NORM in units per frame squared); PCK is a fraction in [0, 1].
 )";
 
-double unit_scale(const std::string& units) {
-  if (units == "mm") return 1000.0;
-  if (units == "cm") return 100.0;
-  return 1.0;
-}
-
-nlohmann::ordered_json metric_json(const hm::Summary& s) {
-  nlohmann::ordered_json j = nlohmann::ordered_json::object();
-  for (const auto& name : hm::metric_order(true)) {
-    auto it = s.means.find(name);
-    if (it == s.means.end()) continue;
-    j[name] = it->second ? nlohmann::ordered_json(*it->second) : nlohmann::ordered_json(nullptr);
-  }
-  return j;
-}
-
 std::string cell(const std::optional<double>& v, bool fraction) {
   if (!v) return "-";
   char buf[32];
@@ -86,43 +69,12 @@ void print_table(const std::vector<std::pair<std::string, hm::Summary>>& rows, b
 
 void run_eval(const std::string& pred, const std::string& gt, int64_t clip, const std::string& units,
               const std::string& json_path) {
-  if (clip < 2) throw InputError("--clip: clip length must be at least 2 frames, got " + std::to_string(clip));
-  const double scale = unit_scale(units);
-  std::vector<std::pair<std::string, hm::TrackMetrics>> tracks;
-  for (const hm::TrackPair& pair : hm::pair_tracks(pred, gt)) {
-    const hm::TrackData d = hm::load_track(pair);
-    tracks.emplace_back(pair.id, hm::evaluate_track(d.pred, d.gt, {.clip_length = clip},
-                                                    d.pred_2d ? &*d.pred_2d : nullptr,
-                                                    d.gt_2d ? &*d.gt_2d : nullptr));
-  }
-
-  std::vector<const hm::TrackMetrics*> all;
-  std::vector<std::pair<std::string, hm::Summary>> rows;
-  bool with_pck = false;
-  for (const auto& [id, m] : tracks) {
-    all.push_back(&m);
-    rows.emplace_back(id, hm::summarize({&m}, scale));
-    with_pck = with_pck || m.has_pck;
-  }
-  const hm::Summary overall = hm::summarize(all, scale);
-  rows.emplace_back("overall", overall);
-  print_table(rows, with_pck, units);
-
+  const hm::EvalReport r = hm::evaluate_files(pred, gt, clip, units);
+  std::vector<std::pair<std::string, hm::Summary>> rows = r.tracks;
+  rows.emplace_back("overall", r.overall);
+  print_table(rows, r.with_pck, units);
   if (json_path.empty()) return;
-  nlohmann::ordered_json j;
-  j["units"] = units;
-  j["clip_length"] = clip;
-  j["clips"] = overall.clips;
-  j["skipped_clips"] = overall.skipped_clips;
-  j["overall"] = metric_json(overall);
-  j["tracks"] = nlohmann::ordered_json::object();
-  for (size_t i = 0; i + 1 < rows.size(); ++i) {
-    nlohmann::ordered_json t = metric_json(rows[i].second);
-    t["clips"] = rows[i].second.clips;
-    t["skipped_clips"] = rows[i].second.skipped_clips;
-    j["tracks"][rows[i].first] = std::move(t);
-  }
-  const std::string text = j.dump(2) + "\n";
+  const std::string text = hm::eval_json(r).dump(2) + "\n";
   write_bytes_atomic(json_path, text.data(), text.size());
 }
 

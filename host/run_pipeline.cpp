@@ -61,7 +61,7 @@ VideoPlan plan_video(const RunOptions& opts, const ModelConfig& c, const VideoSo
   p.frames = video.frames();
   p.fps = video.fps();
   const int64_t n = p.frames;
-  BoxesFile bf = read_boxes_file(opts.boxes);
+  BoxesFile bf = opts.boxes_text ? parse_boxes_json(*opts.boxes_text, opts.boxes) : read_boxes_file(opts.boxes);
   // A video that stops decoding before the frame count its container declares is damaged or
   // cut short: that, not the boxes file, is the problem when the boxes cover more frames than
   // decode (issue 15: a cut mp4 was blamed on the boxes).
@@ -385,7 +385,9 @@ RunResult infer_planned(const RunOptions& opts, Network& net, const ManoModel& m
     if (feeder) feeder->window_done(w, o, video);
     for (size_t b = 0; b < o.size(); ++b) outs[b][w] = std::move(o[b]);
     const auto& frames = plan.windows[w].frames;
-    progress.update(std::min<int64_t>(*std::max_element(frames.begin(), frames.end()) + 1, plan.frames));
+    const int64_t done = std::min<int64_t>(*std::max_element(frames.begin(), frames.end()) + 1, plan.frames);
+    progress.update(done);
+    if (opts.on_progress) opts.on_progress(done, plan.frames);
   }
   progress.finish();
   for (const auto& [f, why] : video.bad_frames()) {
@@ -456,6 +458,10 @@ void write_track_files(const std::string& dir, const RunOptions& opts, const Run
 
 RunResult infer_video(const RunOptions& opts, Network& net, const ManoModel& mano) {
   VideoSource video(opts.video, opts.skip_bad_images);
+  return infer_video(opts, net, mano, video);
+}
+
+RunResult infer_video(const RunOptions& opts, Network& net, const ManoModel& mano, VideoSource& video) {
   VideoPlan plan = plan_video(opts, net.config(), video);
   return infer_planned(opts, net, mano, video, plan, nullptr);
 }

@@ -24,6 +24,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -38,6 +39,9 @@ struct RunOptions {
   // out: the folder the files are written into (run_video: the final folder, built in a
   // staging sibling and swapped in; write_outputs: exactly there).
   std::string video, boxes, out;
+  // The boxes as JSON text instead of a file (the Python module's dict); `boxes` then names
+  // them in messages.
+  std::optional<std::string> boxes_text;
   // write_outputs: where `out` will be moved once written (haptic batch's staging), so the paths
   // inside it are recorded in summary.json where they will be; empty: `out` stays.
   std::string final_out;
@@ -53,6 +57,9 @@ struct RunOptions {
   bool skip_bad_images = false;  // an image of a folder that does not decode: frame invalid
   bool force = false;        // run_video: replace a non-empty --out that holds no earlier run
   nlohmann::json summary_extra;  // merged into summary.json (device, weights, ...)
+  // Called after each network window with the frames done and the video's frames (the
+  // library's progress report; the stderr line is separate and follows `quiet`).
+  std::function<void(int64_t done, int64_t total)> on_progress;
 };
 
 struct StageTimes {
@@ -80,6 +87,8 @@ RunResult run_video(const RunOptions& opts, Network& net, const ManoModel& mano,
 
 // The same without writing files (tests, and callers that write elsewhere).
 RunResult infer_video(const RunOptions& opts, Network& net, const ManoModel& mano);
+// On a video the caller opened (frames in memory); opts.video only names it in messages.
+RunResult infer_video(const RunOptions& opts, Network& net, const ManoModel& mano, VideoSource& video);
 void write_outputs(const RunOptions& opts, const RunResult& r, const std::string& device,
                    const std::string& backend);
 

@@ -144,6 +144,19 @@ VideoSource::VideoSource(const std::string& path, bool skip_bad_images) : path_(
   restart();
 }
 
+VideoSource::VideoSource(const FrameArray& f) : path_(f.name), memory_(f.rgb) {
+  if (f.count <= 0 || f.width <= 0 || f.height <= 0 || !f.rgb)
+    throw InputError(f.name + ": expected at least one frame of at least 1x1 pixels, got " +
+                     std::to_string(f.count) + " frames of " + std::to_string(f.width) + "x" +
+                     std::to_string(f.height));
+  if (!(f.fps > 0 && f.fps < 1000))
+    throw InputError(f.name + ": expected a frame rate in (0, 1000) frames/s, got " + std::to_string(f.fps));
+  frames_ = declared_ = f.count;
+  width_ = f.width;
+  height_ = f.height;
+  fps_ = f.fps;
+}
+
 VideoSource::~VideoSource() = default;
 
 bool VideoSource::is_bad(int64_t frame) const {
@@ -163,6 +176,13 @@ void VideoSource::restart() {
 
 bool VideoSource::next(cv::Mat& rgb) {
   if (pos_ >= frames_) return false;
+  if (memory_) {
+    const size_t frame_bytes = size_t(width_) * size_t(height_) * 3;
+    // A fresh Mat each time, as for a file: the previous frame may still be shared (the overlay).
+    rgb = cv::Mat(height_, width_, CV_8UC3, const_cast<uint8_t*>(memory_ + size_t(pos_) * frame_bytes)).clone();
+    ++pos_;
+    return true;
+  }
   cv::Mat bgr;
   if (cap_) {
     if (!cap_->read(bgr) || bgr.empty())

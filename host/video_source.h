@@ -3,6 +3,7 @@
 // images sorted by name, decoded in order as RGB.
 #include <opencv2/core.hpp>
 
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <utility>
@@ -12,6 +13,17 @@ namespace cv { class VideoCapture; }
 
 namespace haptic {
 
+// Frames the caller holds in memory (the Python module's arrays): `count` frames of
+// height x width 8-bit RGB, C order (count, height, width, 3) with no gaps. Not copied: the
+// memory must outlive the VideoSource and stay unchanged while it is read.
+struct FrameArray {
+  const uint8_t* rgb = nullptr;
+  int64_t count = 0;
+  int width = 0, height = 0;
+  double fps = 30;
+  std::string name = "frames";  // what messages call the video
+};
+
 class VideoSource {
  public:
   // Opens the video or folder and counts its frames (a video is read through once, since
@@ -20,6 +32,9 @@ class VideoSource {
   // becomes a black frame listed in bad_frames() instead of an error; its frame is marked
   // invalid in the outputs. Video files are never skipped: their frames decode in sequence.
   explicit VideoSource(const std::string& path, bool skip_bad_images = false);
+  // Frames in memory (InputError naming frames.name for an empty or zero-sized array). Each
+  // frame is copied out on next(), so callers may modify what they get, as with a file.
+  explicit VideoSource(const FrameArray& frames);
   ~VideoSource();
 
   int64_t frames() const { return frames_; }
@@ -46,6 +61,7 @@ class VideoSource {
   std::string path_;
   std::vector<std::string> images_;  // folder mode
   std::unique_ptr<cv::VideoCapture> cap_;
+  const uint8_t* memory_ = nullptr;  // FrameArray mode
   int64_t frames_ = 0, pos_ = 0, declared_ = 0;
   bool skip_bad_ = false;
   std::vector<std::pair<int64_t, std::string>> bad_;

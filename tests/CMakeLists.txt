@@ -3,7 +3,6 @@
 # layer on: any message it prints fails the test that caused it (see test_main.cpp).
 find_package(GTest REQUIRED)
 include(GoogleTest)
-set(HAPTIC_PYTHON "/usr/bin/python3" CACHE FILEPATH "python with torch and numpy for the reference tests")
 set(HAPTIC_TEST_ENV
     "HAPTIC_VK_VALIDATE=1"
     "LP_NUM_THREADS=2"
@@ -39,6 +38,10 @@ foreach(src IN LISTS HAPTIC_PY_TESTS)
   set(env ${HAPTIC_TEST_ENV})
   if(TARGET haptic)
     list(APPEND env "HAPTIC_BIN=$<TARGET_FILE:haptic>")
+  endif()
+  # The Python module (host/python), where it is built: a test that needs it fails without it.
+  if(TARGET haptic_vk_py)
+    list(APPEND env "HAPTIC_PYMODULE=$<TARGET_FILE:haptic_vk_py>")
   endif()
   # A Python test that prints "SKIP:" and exits 77 has skipped (e.g. fixtures absent).
   set_tests_properties(py_${name} PROPERTIES ENVIRONMENT "${env}" SKIP_RETURN_CODE 77 TIMEOUT 1200)

@@ -29,6 +29,12 @@ std::unique_ptr<HandModels> make_detector(const DetectCli& o, const std::string&
   return make_hand_models(mo);
 }
 
+void require_hands(const DetectResult& r, const std::string& video) {
+  if (r.sides.empty())
+    throw InputError(video + ": the hand tracker found no hand in any of its " + std::to_string(r.frames) +
+                     " frames (give hand boxes with --boxes)");
+}
+
 InputDetector::InputDetector(const DetectCli& o, const std::string& backend, int device)
     : opts_(o), models_(make_detector(o, backend, device)), device_(models_->device_name()) {}
 
@@ -43,9 +49,7 @@ DetectedInputs InputDetector::detect(const std::string& video, const std::string
     std::lock_guard<std::mutex> lock(mu_);
     r = detect_video(video, dir, *models_, d);
   }
-  if (r.sides.empty())
-    throw InputError(video + ": the hand tracker found no hand in any of its " + std::to_string(r.frames) +
-                     " frames (give hand boxes with --boxes)");
+  require_hands(r, video);
   namespace fs = std::filesystem;
   DetectedInputs out;
   out.boxes = (fs::path(dir) / "boxes.json").string();

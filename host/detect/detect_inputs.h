@@ -34,6 +34,9 @@ struct DetectedInputs {
   nlohmann::json summary;        // for summary.json: models, device, frames, timing
 };
 
+// The InputError `haptic run` gives when the tracker found no hand in `video`.
+void require_hands(const DetectResult& r, const std::string& video);
+
 // Runs the tracker over `video` into `dir` (no detect.mp4). A video in which no hand is found
 // is an InputError naming it. `models` may be shared by several threads: calls are serialised.
 class InputDetector {

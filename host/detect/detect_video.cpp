@@ -14,16 +14,8 @@
 
 namespace haptic::detect {
 
-DetectResult detect_video(const std::string& video, const std::string& out_dir, HandModels& models,
-                          const DetectOptions& opt) {
-  namespace fs = std::filesystem;
-  VideoSource src(video);
-  std::error_code ec;
-  fs::create_directories(out_dir, ec);
-  if (!fs::is_directory(out_dir))
-    throw InputError("--out " + out_dir + ": cannot create the output folder" +
-                     (ec ? " (" + ec.message() + ")" : std::string()));
-
+DetectResult track_video(VideoSource& src, HandModels& models, const DetectOptions& opt,
+                         const std::function<void(int64_t, int64_t)>& on_frame) {
   DetectResult res;
   HandTracker tracker(models, opt.tracker);
   Progress progress("detect", src.frames(), opt.quiet);
@@ -64,15 +56,29 @@ DetectResult detect_video(const std::string& video, const std::string& out_dir, 
     f.palms.clear();  // not needed afterwards; a long video would keep them all
     res.per_frame.push_back(std::move(f));
     progress.update(static_cast<int64_t>(res.per_frame.size()));
+    if (on_frame) on_frame(static_cast<int64_t>(res.per_frame.size()), src.frames());
   }
   progress.finish();
   res.track_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   res.frames = static_cast<int64_t>(res.per_frame.size());
-  if (res.frames == 0) throw InputError(video + ": the video has no frames");
+  if (res.frames == 0) throw InputError(src.path() + ": the video has no frames");
+  res.side_of = assign_sides(res.per_frame);
+  res.tracks = static_cast<int>(res.side_of.size());
+  res.sides = side_tracks(res.per_frame, res.side_of);
+  return res;
+}
 
-  const auto sides = assign_sides(res.per_frame);
-  res.tracks = static_cast<int>(sides.size());
-  res.sides = side_tracks(res.per_frame, sides);
+DetectResult detect_video(const std::string& video, const std::string& out_dir, HandModels& models,
+                          const DetectOptions& opt) {
+  namespace fs = std::filesystem;
+  VideoSource src(video);
+  std::error_code ec;
+  fs::create_directories(out_dir, ec);
+  if (!fs::is_directory(out_dir))
+    throw InputError("--out " + out_dir + ": cannot create the output folder" +
+                     (ec ? " (" + ec.message() + ")" : std::string()));
+  DetectResult res = track_video(src, models, opt);
+  const auto& sides = res.side_of;
   write_detect_files(out_dir, res.sides);
   if (opt.video) {
     src.restart();

@@ -6,8 +6,12 @@
 #include "host/detect/hand_models.h"
 #include "host/detect/hand_tracker.h"
 
+#include <functional>
+#include <map>
 #include <string>
 #include <vector>
+
+namespace haptic { class VideoSource; }
 
 namespace haptic::detect {
 
@@ -29,6 +33,7 @@ struct DetectResult {
   int tracks = 0;                  // tracker ids given out
   std::vector<SideTrack> sides;    // what boxes.json / keypoints.json hold
   std::vector<FrameHands> per_frame;
+  std::map<int, TrackSide> side_of;  // the tracker's ids and the side each settled on
   double track_ms = 0;             // wall time of the tracking pass
 };
 
@@ -36,5 +41,11 @@ struct DetectResult {
 // Errors naming the file are InputError.
 DetectResult detect_video(const std::string& video, const std::string& out_dir, HandModels& models,
                           const DetectOptions& opt = {});
+
+// The tracking and the sides alone, on a video the caller opened (from its current position to
+// the end), writing nothing: what detect_video writes is made from this. An empty video is an
+// InputError naming src.path(). `on_frame` (optional): frames done and the video's frames.
+DetectResult track_video(VideoSource& src, HandModels& models, const DetectOptions& opt,
+                         const std::function<void(int64_t, int64_t)>& on_frame = {});
 
 }  // namespace haptic::detect

@@ -1,0 +1,17 @@
+# haptic_api: haptic-vk as a library (libhaptic_vk), whose whole public interface is
+# haptic_vk/api.h: standard C++ types only, so users need none of the project's dependencies'
+# headers. Static by default (the Python module links it in); HAPTIC_API_SHARED builds
+# libhaptic_vk.so for installing.
+option(HAPTIC_API_SHARED "Build the haptic_vk library (target haptic_api) as a shared library" OFF)
+if(HAPTIC_API_SHARED)
+  set(haptic_api_kind SHARED)
+else()
+  set(haptic_api_kind STATIC)
+endif()
+file(GLOB HAPTIC_API_SRC CONFIGURE_DEPENDS *.cpp)
+add_library(haptic_api ${haptic_api_kind} ${HAPTIC_API_SRC})
+set_target_properties(haptic_api PROPERTIES OUTPUT_NAME haptic_vk PUBLIC_HEADER haptic_vk/api.h)
+target_include_directories(haptic_api PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
+                                             $<INSTALL_INTERFACE:include>)
+target_link_libraries(haptic_api PRIVATE haptic_host)
+target_compile_features(haptic_api PUBLIC cxx_std_20)
