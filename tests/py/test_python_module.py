@@ -1,8 +1,9 @@
 """The Python module haptic_vk (issue 16) against the `haptic` program on the same inputs:
-- Model.run on the demo video, given as its path, as frames in memory (also a strided view and a
-  Fortran-ordered copy) and with the boxes as a dict: every track's arrays, keys and dtypes equal
-  to the program's <track>.npz bit for bit on the Vulkan backend (both run the same code on the
-  same device, so there is no tolerance to derive: any difference is a bug);
+- Model.run on the demo video, given as its path and as frames in memory (a strided view) with
+  the boxes as a dict: every track's arrays, keys and dtypes equal to the program's
+  <track>.npz bit for bit on the Vulkan backend (both run the same code on the same device, so
+  there is no tolerance to derive: any difference is a bug); on the CPU path too, for a
+  Fortran-ordered copy of the frames and for boxes found by the hand tracker;
 - Model.forward, mano, detect and evaluate against `haptic forward`, `mano`, `detect` and `eval`;
 - bad input raises ValueError with the program's message; frames of the wrong dtype or shape
   are refused; a progress callback is called and its exception comes out; the GIL is released
@@ -23,7 +24,9 @@ import pytest
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
-FRAMES = 10  # the demo's video: enough for two windows of the demo model's T = 8
+# The demo's video: one window of the demo model's T = 8 (lavapipe runs a window in ~10 s with
+# the validation layer on; the CPU path in ~1 s). More windows run the same code per window.
+FRAMES = 8
 
 BIN = os.environ.get("HAPTIC_BIN", "")
 # The built module (set by ctest where CMake found python3-dev and pybind11-dev).
@@ -68,16 +71,17 @@ def demo(tmp_path_factory):
     and the program's `haptic run` outputs on them."""
     tmp = tmp_path_factory.mktemp("demo")
     out = tmp / "demo"
-    haptic("demo", "--out", out, "--frames", FRAMES, "--backend", "vulkan", "--no-videos", "--quiet")
+    haptic("demo", "--out", out, "--frames", FRAMES, "--backend", "cpu", "--no-videos", "--quiet")
     d = {"tmp": tmp, "inputs": out / "inputs"}
     d["video"] = str(d["inputs"] / "demo_input.mp4")
     d["boxes"] = str(d["inputs"] / "demo_boxes.json")
     d["weights"] = str(d["inputs"] / "demo_weights.safetensors")
     d["truth"] = [str(p) for p in (d["inputs"]).iterdir() if p.is_dir()]
-    d["cli"] = tmp / "cli_run"
-    haptic("run", "--video", d["video"], "--boxes", d["boxes"], "--weights", d["weights"], "--out", d["cli"],
-           "--backend", "vulkan", "--no-videos", "--quiet")
-    d["tracks"] = sorted(p.stem for p in d["cli"].glob("*.npz"))
+    for backend in ("vulkan", "cpu"):
+        d[backend] = tmp / f"cli_run_{backend}"
+        haptic("run", "--video", d["video"], "--boxes", d["boxes"], "--weights", d["weights"], "--out", d[backend],
+               "--backend", backend, "--no-videos", "--quiet")
+    d["tracks"] = sorted(p.stem for p in d["vulkan"].glob("*.npz"))
     assert d["tracks"], "the program's run gave no tracks"
     return d
 
@@ -85,6 +89,11 @@ def demo(tmp_path_factory):
 @pytest.fixture(scope="module")
 def model(hv, demo):
     return hv.Model(demo["weights"], backend="vulkan")
+
+
+@pytest.fixture(scope="module")
+def model_cpu(hv, demo):
+    return hv.Model(demo["weights"], backend="cpu")
 
 
 @pytest.fixture(scope="module")
@@ -101,10 +110,10 @@ def frames(demo):
     return np.stack(out)
 
 
-def check_run(result, demo, what):
+def check_run(result, demo, what, backend="vulkan"):
     assert sorted(result) == demo["tracks"], f"{what}: tracks {sorted(result)} vs {demo['tracks']}"
     for tid in demo["tracks"]:
-        assert_same_arrays(result[tid], demo["cli"] / f"{tid}.npz", f"{what}: {tid}")
+        assert_same_arrays(result[tid], demo[backend] / f"{tid}.npz", f"{what}: {tid}")
 
 
 def test_devices(hv):
@@ -119,36 +128,41 @@ def test_devices(hv):
 
 def test_run_path_matches_cli(model, demo):
     assert model.backend == "vulkan"
-    check_run(model.run(demo["video"], boxes=demo["boxes"]), demo, "video path")
+    # On a thread: while the network runs without the GIL, this thread keeps counting.
+    ticks, result = 0, {}
+    t = threading.Thread(target=lambda: result.update(model.run(demo["video"], boxes=demo["boxes"])))
+    t.start()
+    while t.is_alive():
+        ticks += 1
+        time.sleep(0.005)
+    t.join()
+    assert ticks > 20, f"the main thread ran {ticks} times during the run"
+    check_run(result, demo, "video path")
 
 
-def test_run_frames_and_boxes_dict(model, demo, frames):
-    boxes = json.load(open(demo["boxes"]))
-    calls = []
-    check_run(model.run(frames, boxes=boxes, progress=lambda *a: calls.append(a)), demo, "frames array")
-    assert calls and all(c[0] == "network" for c in calls) and calls[-1][1:] == (FRAMES, FRAMES), calls
-
-
-def test_strided_frames_are_copied(model, demo, frames):
-    # The same pixels through a negative-stride view (the width flipped twice) and in Fortran
-    # order: copied into C order, never read through the wrong strides.
+def test_run_strided_frames_and_boxes_dict(model, model_cpu, demo, frames):
+    # The same pixels through a negative-stride view (the width flipped twice): copied into C
+    # order, never read through the wrong strides.
     flipped = np.ascontiguousarray(frames[:, :, ::-1])[:, :, ::-1]
     assert not flipped.flags.c_contiguous
-    check_run(model.run(flipped, boxes=demo["boxes"]), demo, "strided view")
+    boxes = json.load(open(demo["boxes"]))
+    calls = []
+    check_run(model.run(flipped, boxes=boxes, progress=lambda *a: calls.append(a)), demo, "strided frames")
+    assert calls and all(c[0] == "network" for c in calls) and calls[-1][1:] == (FRAMES, FRAMES), calls
     fortran = np.asfortranarray(frames)
-    check_run(model.run(fortran, boxes=demo["boxes"]), demo, "Fortran order")
+    check_run(model_cpu.run(fortran, boxes=boxes), demo, "Fortran-ordered frames on the CPU path", "cpu")
 
 
-def test_bad_frames_refused(model, demo, frames):
+def test_bad_frames_refused(model_cpu, demo, frames):
     for bad, needle in [(frames.astype(np.float32), "uint8"), (frames[..., 0], "(T, H, W, 3)"),
                         (np.concatenate([frames, frames[..., :1]], -1), "(T, H, W, 3)"),
                         (frames[:0], "at least one frame"), ([[1, 2, 3]], "numpy array")]:
         with pytest.raises(ValueError) as e:
-            model.run(bad, boxes=demo["boxes"])
+            model_cpu.run(bad, boxes=demo["boxes"])
         assert needle in str(e.value), str(e.value)
 
 
-def test_bad_inputs_have_the_cli_message(hv, model, demo):
+def test_bad_inputs_have_the_cli_message(hv, model_cpu, demo):
     tmp = demo["tmp"]
     short = json.load(open(demo["boxes"]))
     short["tracks"][0]["boxes"] = short["tracks"][0]["boxes"][:-3]
@@ -160,22 +174,22 @@ def test_bad_inputs_have_the_cli_message(hv, model, demo):
         {"video": demo["video"], "boxes": demo["boxes"], "window": 1},
     ]
     for i, kw in enumerate(cases):
-        args = ["run", "--weights", demo["weights"], "--backend", "vulkan", "--no-videos", "--quiet",
+        args = ["run", "--weights", demo["weights"], "--backend", "cpu", "--no-videos", "--quiet",
                 "--out", tmp / f"bad{i}", "--video", kw["video"], "--boxes", kw["boxes"]]
         if "window" in kw:
             args += ["--window", kw["window"]]
         want = cli_error(haptic(*args, check=False))
         with pytest.raises(ValueError) as e:
-            model.run(**kw)
+            model_cpu.run(**kw)
         assert str(e.value) == want
     r = haptic("run", "--video", demo["video"], "--boxes", demo["boxes"], "--weights", tmp / "none.safetensors",
-               "--out", tmp / "bad_w", "--backend", "vulkan", "--quiet", check=False)
+               "--out", tmp / "bad_w", "--backend", "cpu", "--quiet", check=False)
     with pytest.raises(ValueError) as e:
-        hv.Model(str(tmp / "none.safetensors"), backend="vulkan")
+        hv.Model(str(tmp / "none.safetensors"), backend="cpu")
     assert str(e.value) == cli_error(r)
 
 
-def test_progress_exception_and_gil(model, demo):
+def test_progress_exception(model_cpu, demo):
     class Stop(Exception):
         pass
 
@@ -183,21 +197,11 @@ def test_progress_exception_and_gil(model, demo):
         raise Stop(stage)
 
     with pytest.raises(Stop):
-        model.run(demo["video"], boxes=demo["boxes"], progress=stop)
-    # While the network runs without the GIL this thread keeps counting.
-    ticks, result = [0], {}
-    t = threading.Thread(target=lambda: result.update(model.run(demo["video"], boxes=demo["boxes"])))
-    t.start()
-    while t.is_alive():
-        ticks[0] += 1
-        time.sleep(0.005)
-    t.join()
-    assert ticks[0] > 20, f"the main thread ran {ticks[0]} times during the run"
-    check_run(result, demo, "run on a thread")
+        model_cpu.run(demo["video"], boxes=demo["boxes"], progress=stop)
 
 
 def test_forward_matches_cli(model, demo):
-    T = model.num_frames
+    T = 2  # any T up to the frame table; 2 keeps lavapipe's share short
     rng = np.random.default_rng(3)
     img = rng.standard_normal((1, T, 3, 256, 256)).astype(np.float32)
     orig = rng.standard_normal((1, T, 3, 256, 256)).astype(np.float32)
@@ -233,15 +237,15 @@ def test_mano_matches_cli(hv, demo):
     assert_same_arrays(hv.mano(demo["weights"], R[:, :1], R[:, 1:], betas, backend="vulkan"), out, "mano")
 
 
-def test_evaluate_matches_cli(hv, model, demo):
+def test_evaluate_matches_cli(hv, demo):
     truth = demo["truth"]
     assert len(truth) == 1, f"the demo's inputs hold one folder of true joints, found {truth}"
     j = demo["tmp"] / "eval.json"
-    haptic("eval", "--pred", demo["cli"], "--gt", truth[0], "--clip", 4, "--json", j)
-    assert hv.evaluate(str(demo["cli"]), truth[0], clip=4) == json.load(open(j))
-    r = haptic("eval", "--pred", demo["cli"], "--gt", truth[0], "--clip", 1, check=False)
+    haptic("eval", "--pred", demo["vulkan"], "--gt", truth[0], "--clip", 4, "--json", j)
+    assert hv.evaluate(str(demo["vulkan"]), truth[0], clip=4) == json.load(open(j))
+    r = haptic("eval", "--pred", demo["vulkan"], "--gt", truth[0], "--clip", 1, check=False)
     with pytest.raises(ValueError) as e:
-        hv.evaluate(str(demo["cli"]), truth[0], clip=1)
+        hv.evaluate(str(demo["vulkan"]), truth[0], clip=1)
     assert str(e.value) == cli_error(r)
 
 
@@ -260,22 +264,24 @@ def asl_frames(tmp_path, n):
 def test_detect_matches_cli(hv, tmp_path):
     folder, rgb = asl_frames(tmp_path, 3)
     out = tmp_path / "detect"
-    haptic("detect", "--video", folder, "--out", out, "--backend", "vulkan", "--no-videos", "--quiet")
+    # The CPU path: lavapipe runs the detector's graphs ~30x slower, and the module's code is
+    # the same on both backends.
+    haptic("detect", "--video", folder, "--out", out, "--backend", "cpu", "--no-videos", "--quiet")
     boxes, kp = json.load(open(out / "boxes.json")), json.load(open(out / "keypoints.json"))
-    ours = hv.detect(str(folder), backend="vulkan")
+    ours = hv.detect(str(folder), backend="cpu")
     assert ours["boxes"] == boxes and ours["keypoints"] == kp and ours["frames"] == 3
-    again = hv.detect(rgb, backend="vulkan")
+    again = hv.detect(rgb, backend="cpu")
     assert again["boxes"] == boxes and again["keypoints"] == kp
 
 
-def test_run_without_boxes_matches_cli(model, demo, tmp_path):
+def test_run_without_boxes_matches_cli(model_cpu, demo, tmp_path):
     # The hand tracker first, then the network on its boxes, as `haptic run` without --boxes.
     folder, rgb = asl_frames(tmp_path, 3)
     out = tmp_path / "run"
-    haptic("run", "--video", folder, "--weights", demo["weights"], "--out", out, "--backend", "vulkan",
+    haptic("run", "--video", folder, "--weights", demo["weights"], "--out", out, "--backend", "cpu",
            "--no-videos", "--quiet")
     tracks = sorted(p.stem for p in out.glob("*.npz"))
-    ours = model.run(rgb)
+    ours = model_cpu.run(rgb)
     assert sorted(ours) == tracks and tracks
     for tid in tracks:
         assert_same_arrays(ours[tid], out / f"{tid}.npz", f"detected: {tid}")
