@@ -90,7 +90,8 @@ int Model::num_frames() const { return impl_->m.net->config().dec.num_frames; }
 namespace {
 
 // The shared part of both run()s: `open` gives the video (file or memory) each time it is read.
-RunOutput run_model(const haptic::RunCli& model_cli, haptic::LoadedModel& m, const RunOptions& o, const std::string& name, const VideoOpener& open) {
+RunOutput run_model(const haptic::RunCli& model_cli, haptic::LoadedModel& m, const RunOptions& o,
+                    const std::string& name, const VideoOpener& open) {
   haptic::RunCli cli = run_cli(model_cli, o);
   cli.video = name;
   haptic::RunOptions opts = haptic::to_run_options(cli);

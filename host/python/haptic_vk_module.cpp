@@ -66,6 +66,15 @@ HeldView held_view(const py::handle& obj, const char* name) {
 
 // ---- videos ----
 
+// A str or os.PathLike as a path.
+std::string fspath(const py::handle& p) {
+  return py::str(py::module_::import("os").attr("fspath")(p)).cast<std::string>();
+}
+
+bool is_path(const py::handle& p) {
+  return py::isinstance<py::str>(p) || py::isinstance(p, py::module_::import("os").attr("PathLike"));
+}
+
 // A video argument: a path (str or os.PathLike) or frames (T, H, W, 3) uint8 RGB.
 struct VideoArg {
   std::optional<std::string> path;
@@ -81,9 +90,8 @@ std::string shape_text(const py::array& a) {
 
 VideoArg video_arg(const py::object& video, double fps) {
   VideoArg v;
-  py::module_ os = py::module_::import("os");
-  if (py::isinstance<py::str>(video) || py::isinstance(video, os.attr("PathLike"))) {
-    v.path = py::str(os.attr("fspath")(video)).cast<std::string>();
+  if (is_path(video)) {
+    v.path = fspath(video);
     return v;
   }
   py::module_ np = py::module_::import("numpy");
@@ -180,7 +188,8 @@ void set_intrinsics(haptic_vk::RunOptions& o, const py::object& k) {
     return;
   }
   const py::sequence s = k;
-  if (s.size() != 4) throw haptic_vk::InputError("intrinsics: expected (fx, fy, cx, cy), got " + std::to_string(s.size()) + " values");
+  if (s.size() != 4)
+    throw haptic_vk::InputError("intrinsics: expected (fx, fy, cx, cy), got " + std::to_string(s.size()) + " values");
   o.fx = opt_float(s[0]), o.fy = opt_float(s[1]), o.cx = opt_float(s[2]), o.cy = opt_float(s[3]);
 }
 
@@ -188,7 +197,7 @@ haptic_vk::DetectOptions detect_options(const std::string& model, const py::obje
                                         int palm_batch) {
   haptic_vk::DetectOptions d;
   d.model = model;
-  if (!models_dir.is_none()) d.models_dir = py::str(py::module_::import("os").attr("fspath")(models_dir)).cast<std::string>();
+  if (!models_dir.is_none()) d.models_dir = fspath(models_dir);
   d.max_hands = max_hands;
   d.palm_batch = palm_batch;
   return d;
@@ -211,8 +220,8 @@ py::dict run(haptic_vk::Model& model, const py::object& video, const py::object&
   if (boxes.is_none()) {
   } else if (py::isinstance<py::dict>(boxes)) {
     o.boxes_json = py::str(py::module_::import("json").attr("dumps")(boxes)).cast<std::string>();
-  } else if (py::isinstance<py::str>(boxes) || py::isinstance(boxes, py::module_::import("os").attr("PathLike"))) {
-    o.boxes = py::str(py::module_::import("os").attr("fspath")(boxes)).cast<std::string>();
+  } else if (is_path(boxes)) {
+    o.boxes = fspath(boxes);
   } else {
     throw haptic_vk::InputError("boxes: expected a path, the boxes JSON as a dict, or None (detect the hands), got " +
                                 py::str(py::type::of(boxes).attr("__name__")).cast<std::string>());
@@ -243,7 +252,7 @@ py::dict forward(haptic_vk::Model& model, const py::object& img, const py::objec
 
 py::dict mano(const py::object& mano_file, const py::object& global_orient, const py::object& hand_pose,
               const py::object& betas, const std::string& backend) {
-  const std::string file = py::str(py::module_::import("os").attr("fspath")(mano_file)).cast<std::string>();
+  const std::string file = fspath(mano_file);
   const HeldView g = held_view(global_orient, "global_orient"), h = held_view(hand_pose, "hand_pose"),
                  b = held_view(betas, "betas");
   PyProgress p{py::none()};
@@ -267,9 +276,7 @@ py::dict detect(const py::object& video, const std::string& backend, std::option
 }
 
 py::object evaluate(const py::object& pred, const py::object& gt, int64_t clip, const std::string& units) {
-  py::module_ os = py::module_::import("os");
-  const std::string p = py::str(os.attr("fspath")(pred)).cast<std::string>(),
-                    g = py::str(os.attr("fspath")(gt)).cast<std::string>();
+  const std::string p = fspath(pred), g = fspath(gt);
   PyProgress none{py::none()};
   return json_loads(released(none, [&] { return haptic_vk::evaluate(p, g, clip, units); }));
 }
@@ -296,10 +303,9 @@ py::list devices(std::optional<int> device) {
 
 std::unique_ptr<haptic_vk::Model> make_model(const py::object& weights, const py::object& mano_file,
                                              const std::string& backend, std::optional<int> device, bool f16) {
-  py::module_ os = py::module_::import("os");
   haptic_vk::ModelOptions o;
-  o.weights = py::str(os.attr("fspath")(weights)).cast<std::string>();
-  if (!mano_file.is_none()) o.mano = py::str(os.attr("fspath")(mano_file)).cast<std::string>();
+  o.weights = fspath(weights);
+  if (!mano_file.is_none()) o.mano = fspath(mano_file);
   o.backend = backend;
   o.device = device.value_or(-1);
   o.f16 = f16;

@@ -56,7 +56,8 @@ def assert_same_arrays(ours, npz_path, what):
         a, b = ours[k], z[k]
         assert isinstance(a, np.ndarray), f"{what}: {k} is a {type(a)}"
         assert a.dtype == b.dtype and a.shape == b.shape, f"{what}: {k} {a.dtype}{a.shape} vs {b.dtype}{b.shape}"
-        assert a.tobytes() == b.tobytes(), f"{what}: {k} differs (max {np.nanmax(np.abs(a.astype(float) - b)) if a.dtype.kind == 'f' else 'n/a'})"
+        diff = np.nanmax(np.abs(a.astype(float) - b)) if a.dtype.kind == "f" and a.size else "n/a"
+        assert a.tobytes() == b.tobytes(), f"{what}: {k} differs (largest difference {diff})"
 
 
 @pytest.fixture(scope="module")
