@@ -106,4 +106,37 @@ std::string evaluate(const std::string& pred, const std::string& gt, int64_t cli
   });
 }
 
+namespace {
+
+haptic::ArrayMap track_arrays(const TrackArrays& t, const std::string& where) {
+  haptic::ArrayMap m;
+  for (const auto& [k, v] : t) m[k] = detail::from_view(v, where + " array '" + k + "'");
+  return m;
+}
+
+std::string ids(const std::map<std::string, TrackArrays>& m) {
+  std::string s;
+  for (const auto& [id, t] : m) s += (s.empty() ? "'" : ", '") + id + "'";
+  return s.empty() ? "none" : s;
+}
+
+}  // namespace
+
+std::string evaluate(const std::map<std::string, TrackArrays>& pred, const std::map<std::string, TrackArrays>& gt,
+                     int64_t clip, const std::string& units) {
+  return detail::guarded([&] {
+    if (pred.empty()) throw InputError("pred: no tracks");
+    for (const auto& [id, t] : gt)
+      if (!pred.count(id)) throw InputError("gt['" + id + "']: no prediction of that track (pred has " + ids(pred) + ")");
+    std::vector<std::pair<std::string, haptic::metrics::TrackData>> data;
+    for (const auto& [id, t] : pred) {
+      auto g = gt.find(id);
+      if (g == gt.end()) throw InputError("pred['" + id + "']: no ground truth of that track (gt has " + ids(gt) + ")");
+      const std::string pw = "pred['" + id + "']", gw = "gt['" + id + "']";
+      data.emplace_back(id, haptic::metrics::track_data(track_arrays(t, pw), pw, track_arrays(g->second, gw), gw));
+    }
+    return haptic::metrics::eval_json(haptic::metrics::evaluate_tracks(data, clip, units)).dump(2) + "\n";
+  });
+}
+
 }  // namespace haptic_vk

@@ -99,10 +99,10 @@ std::vector<TrackPair> pair_tracks(const std::string& pred, const std::string& g
 }
 
 TrackData load_track(const TrackPair& pair) {
-  const ArrayMap pm = read_npz(pair.pred_path);
-  const ArrayMap gm = read_npz(pair.gt_path);
-  const std::string& pw = pair.pred_path;
-  const std::string& gw = pair.gt_path;
+  return track_data(read_npz(pair.pred_path), pair.pred_path, read_npz(pair.gt_path), pair.gt_path);
+}
+
+TrackData track_data(const ArrayMap& pm, const std::string& pw, const ArrayMap& gm, const std::string& gw) {
   TrackData d;
   d.pred = read_joints(pm, pw);
   d.gt = read_joints(gm, gw);

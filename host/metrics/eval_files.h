@@ -3,6 +3,7 @@
 // pair of npz files into the metrics' terms with every shape and value checked. Every problem is
 // an InputError naming the file and the array.
 #include "host/metrics/trajectory_metrics.h"
+#include "model/io/array.h"
 
 #include <optional>
 #include <string>
@@ -32,5 +33,8 @@ struct TrackData {
 // confidence <= 0 are unlabelled) with `boxes` (T,4) x1,y1,x2,y2. Frames marked valid must hold
 // finite values and, for PCK, a box of positive size.
 TrackData load_track(const TrackPair& pair);
+// The same on arrays already in memory; `pred_where` and `gt_where` name them in messages.
+TrackData track_data(const ArrayMap& pred, const std::string& pred_where, const ArrayMap& gt,
+                     const std::string& gt_where);
 
 }  // namespace haptic::metrics

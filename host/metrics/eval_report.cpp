@@ -26,16 +26,30 @@ nlohmann::ordered_json metric_json(const Summary& s) {
 
 }  // namespace
 
-EvalReport evaluate_files(const std::string& pred, const std::string& gt, int64_t clip, const std::string& units) {
+namespace {
+
+void check_clip_units(int64_t clip, const std::string& units) {
   if (clip < 2) throw InputError("--clip: clip length must be at least 2 frames, got " + std::to_string(clip));
+  unit_scale(units);
+}
+
+}  // namespace
+
+EvalReport evaluate_files(const std::string& pred, const std::string& gt, int64_t clip, const std::string& units) {
+  check_clip_units(clip, units);
+  std::vector<std::pair<std::string, TrackData>> data;
+  for (const TrackPair& pair : pair_tracks(pred, gt)) data.emplace_back(pair.id, load_track(pair));
+  return evaluate_tracks(data, clip, units);
+}
+
+EvalReport evaluate_tracks(const std::vector<std::pair<std::string, TrackData>>& data, int64_t clip,
+                           const std::string& units) {
+  check_clip_units(clip, units);
   const double scale = unit_scale(units);
   std::vector<std::pair<std::string, TrackMetrics>> tracks;
-  for (const TrackPair& pair : pair_tracks(pred, gt)) {
-    const TrackData d = load_track(pair);
-    tracks.emplace_back(pair.id, evaluate_track(d.pred, d.gt, {.clip_length = clip},
-                                                d.pred_2d ? &*d.pred_2d : nullptr,
-                                                d.gt_2d ? &*d.gt_2d : nullptr));
-  }
+  for (const auto& [id, d] : data)
+    tracks.emplace_back(id, evaluate_track(d.pred, d.gt, {.clip_length = clip}, d.pred_2d ? &*d.pred_2d : nullptr,
+                                           d.gt_2d ? &*d.gt_2d : nullptr));
   EvalReport r;
   r.units = units;
   r.clip = clip;

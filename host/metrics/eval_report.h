@@ -2,6 +2,7 @@
 // `haptic eval`'s numbers, shared by the command (table and --json) and the library
 // (haptic_vk::evaluate): every track of --pred paired with its ground truth, scored per clip
 // (SPEC §7), summarised per track and overall.
+#include "host/metrics/eval_files.h"
 #include "host/metrics/trajectory_metrics.h"
 
 #include <nlohmann/json.hpp>
@@ -24,6 +25,9 @@ struct EvalReport {
 // `pred` and `gt`: files or folders as `haptic eval --pred/--gt` take them. InputError for a
 // clip length under 2 (naming --clip), units other than mm/cm/m, and whatever the files lack.
 EvalReport evaluate_files(const std::string& pred, const std::string& gt, int64_t clip, const std::string& units);
+// The same on tracks already read, by track id.
+EvalReport evaluate_tracks(const std::vector<std::pair<std::string, TrackData>>& tracks, int64_t clip,
+                           const std::string& units);
 
 // The document `haptic eval --json` writes: units, clip_length, clips, skipped_clips,
 // overall {metric: value|null}, tracks {id: {metrics..., clips, skipped_clips}}.

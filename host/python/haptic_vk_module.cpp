@@ -55,7 +55,7 @@ struct HeldView {
 HeldView held_view(const py::handle& obj, const char* name) {
   py::module_ np = py::module_::import("numpy");
   HeldView h;
-  h.array = py::array(np.attr("ascontiguousarray")(obj));
+  h.array = py::array(np.attr("asarray")(obj, "order"_a = "C"));  // keeps 0-d arrays 0-d
   if (dtype_name(h.array) == "object")
     throw haptic_vk::InputError(std::string(name) + ": expected a numeric array, got an array of Python objects");
   h.view.data = h.array.data();
@@ -106,7 +106,7 @@ VideoArg video_arg(const py::object& video, double fps) {
     throw haptic_vk::InputError("video: expected frames of shape (T, H, W, 3), RGB, got " + shape_text(a));
   // Strided views (a crop, every other frame, a channel flip) are copied into C order here:
   // the library reads the frames as one dense block.
-  v.frames = py::array(np.attr("ascontiguousarray")(a));
+  v.frames = py::array(np.attr("asarray")(a, "order"_a = "C"));
   if (v.frames.shape(1) > (1 << 16) || v.frames.shape(2) > (1 << 16))
     throw haptic_vk::InputError("video: frames of " + std::to_string(v.frames.shape(2)) + "x" +
                                 std::to_string(v.frames.shape(1)) + " pixels: expected at most 65536 a side");
@@ -275,10 +275,51 @@ py::dict detect(const py::object& video, const std::string& backend, std::option
                   "tracks"_a = r.tracks);
 }
 
+// One side of evaluate() given as dicts: {track id: {name: array}} (Model.run's result), or
+// one track's {name: array}. Text arrays (the npz's "side") are left out, as `haptic eval`
+// skips the npz's strings.
+using TrackDicts = std::vector<std::pair<std::string, py::dict>>;
+
+TrackDicts track_dicts(const py::dict& d) {
+  TrackDicts out;
+  const bool one_track = d.contains("joints") && !py::isinstance<py::dict>(d["joints"]);
+  if (one_track) return {{"", d}};
+  for (auto item : d) {
+    const std::string id = py::str(item.first).cast<std::string>();
+    if (!py::isinstance<py::dict>(item.second))
+      throw haptic_vk::InputError("track '" + id + "': expected a dict of arrays (as Model.run gives per track)");
+    out.emplace_back(id, py::reinterpret_borrow<py::dict>(item.second));
+  }
+  return out;
+}
+
 py::object evaluate(const py::object& pred, const py::object& gt, int64_t clip, const std::string& units) {
-  const std::string p = fspath(pred), g = fspath(gt);
   PyProgress none{py::none()};
-  return json_loads(released(none, [&] { return haptic_vk::evaluate(p, g, clip, units); }));
+  if (is_path(pred) && is_path(gt)) {
+    const std::string p = fspath(pred), g = fspath(gt);
+    return json_loads(released(none, [&] { return haptic_vk::evaluate(p, g, clip, units); }));
+  }
+  if (!py::isinstance<py::dict>(pred) || !py::isinstance<py::dict>(gt))
+    throw haptic_vk::InputError("evaluate: expected pred and gt both paths (as `haptic eval` takes) or both dicts "
+                                "of arrays (as Model.run gives)");
+  TrackDicts p = track_dicts(pred), g = track_dicts(gt);
+  // A lone track on one side goes with the other side's only track (or both are called "track").
+  if (p.size() == 1 && p[0].first.empty()) p[0].first = g.size() == 1 && !g[0].first.empty() ? g[0].first : "track";
+  if (g.size() == 1 && g[0].first.empty()) g[0].first = p.size() == 1 ? p[0].first : "track";
+  // `held` keeps the (possibly converted) arrays alive; the views point into their buffers.
+  std::vector<HeldView> held;
+  std::map<std::string, haptic_vk::TrackArrays> pv, gv;
+  for (auto* side : {&p, &g})
+    for (const auto& [id, d] : *side)
+      for (auto item : d) {
+        const std::string name = py::str(item.first).cast<std::string>();
+        HeldView h = held_view(item.second, name.c_str());
+        const char kind = py::str(h.array.dtype().attr("kind")).cast<std::string>()[0];
+        if (kind == 'U' || kind == 'S') continue;
+        (side == &p ? pv : gv)[id][name] = h.view;
+        held.push_back(std::move(h));
+      }
+  return json_loads(released(none, [&] { return haptic_vk::evaluate(pv, gv, clip, units); }));
 }
 
 py::list devices(std::optional<int> device) {
@@ -358,5 +399,7 @@ PYBIND11_MODULE(haptic_vk, m) {
         "`haptic detect` without files: {'boxes': the boxes.json document (give it to Model.run), "
         "'keypoints': keypoints.json, 'frames', 'palm_frames', 'hand_frames', 'tracks'}.");
   m.def("evaluate", &evaluate, "pred"_a, "gt"_a, "clip"_a = 60, "units"_a = "mm",
-        "`haptic eval --json` as a dict: pred a <track>.npz or run folder, gt an npz or folder.");
+        "`haptic eval --json` as a dict: pred a <track>.npz or run folder, gt an npz or folder; or "
+        "both as dicts of arrays: {track id: {name: array}} as Model.run gives, or one track's "
+        "{name: array} (called 'track' in the result).");
 }

@@ -4,7 +4,8 @@
   <track>.npz bit for bit on the Vulkan backend (both run the same code on the same device, so
   there is no tolerance to derive: any difference is a bug); on the CPU path too, for a
   Fortran-ordered copy of the frames and for boxes found by the hand tracker;
-- Model.forward, mano, detect and evaluate against `haptic forward`, `mano`, `detect` and `eval`;
+- Model.forward, mano, detect and evaluate (on files and on dicts of arrays) against
+  `haptic forward`, `mano`, `detect` and `eval`;
 - bad input raises ValueError with the program's message; frames of the wrong dtype or shape
   are refused; a progress callback is called and its exception comes out; the GIL is released
   while the network runs.
@@ -244,6 +245,21 @@ def test_evaluate_matches_cli(hv, demo):
     j = demo["tmp"] / "eval.json"
     haptic("eval", "--pred", demo["vulkan"], "--gt", truth[0], "--clip", 4, "--json", j)
     assert hv.evaluate(str(demo["vulkan"]), truth[0], clip=4) == json.load(open(j))
+    # The same as dicts of arrays: per track as Model.run gives them (the npz's arrays and its
+    # "side" string), and one track alone.
+    pred = {tid: dict(np.load(demo["vulkan"] / f"{tid}.npz")) for tid in demo["tracks"]}
+    gt = {tid: dict(np.load(os.path.join(truth[0], f"{tid}.npz"))) for tid in demo["tracks"]}
+    assert hv.evaluate(pred, gt, clip=4) == json.load(open(j))
+    tid = demo["tracks"][0]
+    one = demo["tmp"] / "eval_one.json"
+    haptic("eval", "--pred", demo["vulkan"] / f"{tid}.npz", "--gt", os.path.join(truth[0], f"{tid}.npz"),
+           "--clip", 4, "--json", one)
+    want = json.load(open(one))
+    want["tracks"] = {"track": want["tracks"][tid]}  # a lone track has no file name to be called by
+    assert hv.evaluate(pred[tid], gt[tid], clip=4) == want
+    del gt[tid]
+    with pytest.raises(ValueError, match="no ground truth"):
+        hv.evaluate(pred, gt, clip=4)
     r = haptic("eval", "--pred", demo["vulkan"], "--gt", truth[0], "--clip", 1, check=False)
     with pytest.raises(ValueError) as e:
         hv.evaluate(str(demo["vulkan"]), truth[0], clip=1)

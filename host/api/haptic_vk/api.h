@@ -174,5 +174,11 @@ Detection detect(const Frames& video, const DetectOptions& options = {},
 // folder of them; clip length in frames; units "mm", "cm" or "m".
 std::string evaluate(const std::string& pred, const std::string& gt, int64_t clip = 60,
                      const std::string& units = "mm");
+// The same on arrays in memory: per track id its arrays by name (those of <track>.npz for the
+// prediction; joints, valid?, keypoints_2d? and boxes? for the ground truth). Every track on
+// either side needs its namesake on the other; messages call them pred['<id>'] and gt['<id>'].
+using TrackArrays = std::map<std::string, ArrayView>;
+std::string evaluate(const std::map<std::string, TrackArrays>& pred, const std::map<std::string, TrackArrays>& gt,
+                     int64_t clip = 60, const std::string& units = "mm");
 
 }  // namespace haptic_vk
