@@ -3,6 +3,7 @@
 // pair of npz files into the metrics' terms with every shape and value checked. Every problem is
 // an InputError naming the file and the array.
 #include "host/metrics/trajectory_metrics.h"
+#include "model/io/array.h"
 
 #include <optional>
 #include <string>
@@ -36,5 +37,8 @@ struct TrackData {
 // `cam_T_world` (T,4,4) world -> camera with `joints`, x_world = R^T (x_cam - t); W-MPJPE is
 // computed when both files give them.
 TrackData load_track(const TrackPair& pair);
+// The same on arrays already in memory; `pred_where` and `gt_where` name them in messages.
+TrackData track_data(const ArrayMap& pred, const std::string& pred_where, const ArrayMap& gt,
+                     const std::string& gt_where);
 
 }  // namespace haptic::metrics
