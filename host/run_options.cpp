@@ -43,9 +43,13 @@ void add_run_options(CLI::App& c, RunCli& o, bool inputs) {
         ->check(CLI::IsMember({"auto", "tum", "colmap", "json"}));
     c.add_option("--camera-poses-match", o.camera_poses_match,
                  "TUM lines to frames: index (default: one line per frame, in order) or time (frame f at "
-                 "t0 + f/fps, t0 the first timestamp; the nearest pose within half a frame, other frames "
-                 "are gaps)")
+                 "t0 + f/fps, t0 from --camera-poses-t0 or the first timestamp; the nearest pose within "
+                 "half a frame, other frames are gaps)")
         ->check(CLI::IsMember({"index", "time"}));
+    c.add_option("--camera-poses-t0", o.camera_poses_t0,
+                 "with --camera-poses-match time: the TUM timestamp of the video's first frame (default: "
+                 "the file's first timestamp; 0 when the times count from the video's start)")
+        ->check(finite_number(false, "a timestamp in seconds"));
     c.add_option("--camera-poses-scale", o.camera_poses_scale,
                  "metres per unit of the pose file's translations (default 1: the file is in metres; a "
                  "COLMAP model's scale is arbitrary)")
@@ -124,6 +128,7 @@ RunOptions to_run_options(const RunCli& o) {
                                                              : PoseFormat::Auto;
   r.camera.file.tum_match = o.camera_poses_match == "time" ? TumMatch::Time : TumMatch::Index;
   r.camera.file.scale = o.camera_poses_scale;
+  r.camera.file.tum_t0 = o.camera_poses_t0;
   return r;
 }
 

@@ -26,6 +26,7 @@ struct RunCli {
   // --camera-poses (run only): the camera's per-frame poses, the world frame of the outputs.
   std::string camera_poses, camera_poses_format = "auto", camera_poses_match = "index";
   double camera_poses_scale = 1.0;
+  std::optional<double> camera_poses_t0;
 };
 
 // The gap rule and the defaults, for --help (README "Boxes, gaps and defaults" says the same).

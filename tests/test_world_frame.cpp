@@ -165,6 +165,16 @@ TEST(PoseFiles, TumByTimeMatchesWithinHalfAFrameAndFillsGaps) {
   EXPECT_LT((Eigen::Matrix3d(w3.topLeftCorner<3, 3>()) - q2.slerp(1.0 / 3, q5).toRotationMatrix()).cwiseAbs().maxCoeff(), 1e-12);
   EXPECT_NO_THROW(check_camera_trajectory(c, 8, "test"));
 
+  // SLAM that starts late: the first pose is frame 2's (t0 given), so frames 0 and 1 are gaps
+  // that take frame 2's pose.
+  std::string late_start;
+  for (int f = 2; f < 8; ++f) late_start += tum_line(7.0 + 0.1 * f, path[size_t(f)]);
+  write_text(tmp / "late.txt", late_start);
+  const CameraTrajectory ls = read_tum(tmp / "late.txt", frames(8, 10), TumMatch::Time, 1.0, 7.0);
+  EXPECT_EQ(ls.filled[0] + ls.filled[1], 2);
+  for (int f = 2; f < 8; ++f) EXPECT_LT(max_diff(ls.cam_T_world[size_t(f)], inv(path[size_t(f)])), 1e-9) << f;
+  EXPECT_LT(max_diff(ls.cam_T_world[0], inv(path[2])), 1e-9);
+
   // A frame before the first pose and after the last takes the nearest.
   std::string late;
   for (int f = 0; f < 3; ++f) late += tum_line(50 + 0.1 * f, path[size_t(f)]);

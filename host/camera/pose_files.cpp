@@ -177,7 +177,8 @@ CameraTrajectory fill_pose_gaps(const std::vector<Pose>& poses, const std::strin
   return c;
 }
 
-CameraTrajectory read_tum(const std::string& path, const PoseFrames& v, TumMatch match, double scale) {
+CameraTrajectory read_tum(const std::string& path, const PoseFrames& v, TumMatch match, double scale,
+                          std::optional<double> t0_given) {
   check_scale(scale, path);
   const std::vector<std::string> lines = split_lines(read_text(path));
   struct Row {
@@ -217,7 +218,9 @@ CameraTrajectory read_tum(const std::string& path, const PoseFrames& v, TumMatch
     if (!(v.fps > 0)) throw InputError(path + ": matching poses by time needs the video's frame rate, which is unknown");
     if (rows.empty()) throw InputError(path + ": no poses (expected lines `timestamp tx ty tz qx qy qz qw`)");
     // Frame f is at t0 + f / fps; the nearest pose within half a frame is its pose.
-    const double t0 = rows.front().t, half = 0.5 / v.fps;
+    if (t0_given && !std::isfinite(*t0_given))
+      throw InputError("--camera-poses-t0 " + num(*t0_given) + " for " + path + ": expected a finite timestamp");
+    const double t0 = t0_given ? *t0_given : rows.front().t, half = 0.5 / v.fps;
     size_t r = 0;
     for (int64_t f = 0; f < n; ++f) {
       const double tf = t0 + double(f) / v.fps;
@@ -382,7 +385,7 @@ CameraTrajectory read_camera_poses(const std::string& path, const PoseFrames& v,
   switch (fmt) {
     case PoseFormat::Json: return read_pose_json(path, v, o.scale);
     case PoseFormat::Colmap: return read_colmap_images(path, v, o.scale);
-    default: return read_tum(path, v, o.tum_match, o.scale);
+    default: return read_tum(path, v, o.tum_match, o.scale, o.tum_t0);
   }
 }
 

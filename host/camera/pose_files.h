@@ -4,8 +4,10 @@
 //   TUM RGB-D   text, one pose a line `t tx ty tz qx qy qz qw`: the camera's pose IN the world
 //               (world_T_cam, Hamilton quaternion, scalar last), so cam_T_world is its inverse.
 //               Matched to frames by line (`index`: one line per frame, in order) or by time
-//               (`time`: frame f is at t0 + f / fps, t0 the first line's timestamp; the nearest
-//               pose within half a frame; frames without one are gaps).
+//               (`time`: frame f is at t0 + f / fps, t0 given (--camera-poses-t0: the timestamp
+//               of the video's first frame, e.g. 0 for times counted from the video's start) or
+//               else the first line's timestamp; the nearest pose within half a frame; frames
+//               without one are gaps).
 //   COLMAP      images.txt: `IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME` then a line of 2D
 //               points, world -> camera (scalar first). Matched by NAME: when the video is a
 //               folder of images, to its file names (the base name); otherwise the last number
@@ -47,6 +49,7 @@ enum class TumMatch { Index, Time };
 struct PoseFileOptions {
   PoseFormat format = PoseFormat::Auto;  // Auto: .json -> JSON, "images.txt" or a COLMAP header -> COLMAP, else TUM
   TumMatch tum_match = TumMatch::Index;
+  std::optional<double> tum_t0;          // Time matching: the timestamp of frame 0 (default: the first pose's)
   double scale = 1.0;                    // metres per unit of the file's translations
 };
 
@@ -57,7 +60,8 @@ struct PoseFrames {
   std::vector<std::string> images;   // the image folder's files in frame order (empty: a video file)
 };
 
-CameraTrajectory read_tum(const std::string& path, const PoseFrames& v, TumMatch match, double scale = 1.0);
+CameraTrajectory read_tum(const std::string& path, const PoseFrames& v, TumMatch match, double scale = 1.0,
+                          std::optional<double> t0 = std::nullopt);
 CameraTrajectory read_colmap_images(const std::string& path, const PoseFrames& v, double scale = 1.0);
 CameraTrajectory read_pose_json(const std::string& path, const PoseFrames& v, double scale = 1.0);
 
