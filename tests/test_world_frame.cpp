@@ -407,8 +407,12 @@ TEST(WorldArrays, GivenPosesGiveTheTrueWorldTrajectoryToFloatPrecision) {
         const double e = std::abs(double(wv[(size_t(f) * 8 + v) * 3 + k]) - truth[k]);
         worst = std::max(worst, e / bound);
         EXPECT_LE(e, bound) << "frame " << f << " vertex " << v;
-        if (v < 3) EXPECT_EQ(wj[(size_t(f) * 3 + v) * 3 + k], wv[(size_t(f) * 8 + v) * 3 + k]);
-        if (v == 0) EXPECT_EQ(wt[size_t(f) * 3 + k], wv[size_t(f) * 8 * 3 + k]);
+        if (v < 3) {
+          EXPECT_EQ(wj[(size_t(f) * 3 + v) * 3 + k], wv[(size_t(f) * 8 + v) * 3 + k]);
+        }
+        if (v == 0) {
+          EXPECT_EQ(wt[size_t(f) * 3 + k], wv[size_t(f) * 8 * 3 + k]);
+        }
       }
     }
   }
