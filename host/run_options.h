@@ -27,6 +27,7 @@ struct RunCli {
   std::string camera_poses, camera_poses_format = "auto", camera_poses_match = "index";
   double camera_poses_scale = 1.0;
   std::string camera_motion = "none";  // --camera-motion none|estimate
+  std::optional<double> camera_poses_t0;
 };
 
 // The gap rule and the defaults, for --help (README "Boxes, gaps and defaults" says the same).
