@@ -2,6 +2,7 @@
 haptic_shader(matmul matmul.comp)
 haptic_shader(matmul_f16w matmul.comp WEIGHT_F16)
 haptic_shader(layernorm layernorm.comp)
+haptic_shader(layernorm_rows layernorm_rows.comp)
 haptic_shader(attention attention.comp)
 haptic_shader(attention_rows attention_rows.comp)
 haptic_shader(elementwise elementwise.comp)

@@ -13,6 +13,8 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <optional>
 #include <string>
 
 namespace haptic::test {
@@ -187,6 +189,25 @@ TEST(MatmulFamily, ChosenPerDevice) {
   if (h.gpu.ctx.info().type == "cpu") EXPECT_FALSE(h.gpu.ctx.info().coop_matmul_f16);
 }
 
+// Sets an environment variable (a kernel choice) for one scope and puts the old value back.
+class EnvGuard {
+ public:
+  EnvGuard(const char* name, const char* value) : name_(name) {
+    if (const char* old = std::getenv(name)) old_ = old;
+    ::setenv(name, value, 1);
+  }
+  ~EnvGuard() {
+    if (old_) ::setenv(name_.c_str(), old_->c_str(), 1);
+    else ::unsetenv(name_.c_str());
+  }
+  EnvGuard(const EnvGuard&) = delete;
+  EnvGuard& operator=(const EnvGuard&) = delete;
+
+ private:
+  std::string name_;
+  std::optional<std::string> old_;
+};
+
 struct AttnCase {
   int batch, heads, Lq, Lk, dh;
 };
@@ -276,23 +297,30 @@ TEST_P(LayerNormVk, MatchesReference) {
   std::vector<float> ref(x.size());
   const float eps = 1e-6f;
   ref::layernorm(x.data(), g.data(), b.data(), ref.data(), rows, cols, eps);
-  VkHarness h;
-  auto sx = h.upload(x), sg = h.upload(g), sb = h.upload(b), sy = h.zeros(x.size());
-  h.rec.begin();
-  ops::layernorm(h.gpu, sx, sg, sb, sy, rows, cols, eps);
-  h.rec.submit();
-  auto got = h.download(sy, x.size());
-  // Normalised values are O(3); mean and variance are sums of `cols` terms: √cols·u relative.
-  // (Measured ≤ 5e-7; an unbiased variance, the classic slip, moves 3×5000 by 1.7e-4.)
-  double tol = 2 * std::sqrt(double(cols)) * kU * 4.0 + 8 * kU * max_abs(ref);
-  double err = max_abs_diff(got, ref);
-  std::printf("layernorm %dx%d: max error %.3g (tolerance %.3g)\n", rows, cols, err, tol);
-  EXPECT_LE(err, tol);
+  // Both kernels on every device: the workgroup tree (kernels/layernorm.comp) and the
+  // subgroup rows of CPU devices (layernorm_rows.comp, where the shape allows vec4s).
+  for (const char* kernel : {"generic", "rows"}) {
+    SCOPED_TRACE(kernel);
+    EnvGuard env("HAPTIC_LAYERNORM_KERNEL", kernel);
+    VkHarness h;
+    auto sx = h.upload(x), sg = h.upload(g), sb = h.upload(b), sy = h.zeros(x.size());
+    h.rec.begin();
+    ops::layernorm(h.gpu, sx, sg, sb, sy, rows, cols, eps);
+    h.rec.submit();
+    auto got = h.download(sy, x.size());
+    // Normalised values are O(3); mean and variance are sums of `cols` terms: √cols·u relative.
+    // (Measured ≤ 5e-7; an unbiased variance, the classic slip, moves 3×5000 by 1.7e-4.)
+    double tol = 2 * std::sqrt(double(cols)) * kU * 4.0 + 8 * kU * max_abs(ref);
+    double err = max_abs_diff(got, ref);
+    std::printf("layernorm %dx%d %s: max error %.3g (tolerance %.3g)\n", rows, cols, kernel, err, tol);
+    EXPECT_LE(err, tol);
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(Shapes, LayerNormVk,
                          testing::Values(std::pair{192, 1280}, std::pair{8, 1024},
                                          std::pair{1, 1}, std::pair{7, 33}, std::pair{129, 257},
+                                         std::pair{17, 36}, std::pair{20, 2048},
                                          std::pair{3, 5000}),
                          [](const auto& info) {
                            return std::to_string(info.param.first) + "x" +
