@@ -1,14 +1,17 @@
 #version 450
 // O = softmax(Q·Kᵀ·scale)·V for CPU devices (lavapipe): one invocation per (sequence, head,
-// query row), the row's query and output held in registers as vec4s, no shared memory and no
-// barriers (both cost there), keys in chunks of CH for one softmax rescale per chunk. Lavapipe
-// runs the invocations of a workgroup as the lanes of a CPU vector and loads storage buffers
-// lane by lane, so a vec4 load moves four values for the price of one; the lanes of a workgroup
-// are consecutive query rows of one head, so their key and value loads hit the same lines.
+// block of TQ query rows), the block's queries and outputs held in registers as vec4s, no shared
+// memory and no barriers (both cost there), keys in chunks of CH for one softmax rescale per
+// chunk. Lavapipe runs the invocations of a workgroup as the lanes of a CPU vector and loads
+// storage buffers lane by lane, whatever the addresses, so the loads, not the FMAs, set the
+// time: a vec4 load moves four values for the price of about one, and each key and value vec4
+// loaded serves the TQ queries of the block (TQ = 1 where a head has a single query). The lanes
+// of a workgroup are consecutive query blocks of one head, so their loads hit the same lines.
 // Needs dh, every offset and every leading dimension to be multiples of 4 (model/ops/attention.cpp
 // falls back to attention.comp otherwise).
 layout(local_size_x_id = 0) in;
 layout(constant_id = 1) const uint DH4 = 16;  // head dimension / 4
+layout(constant_id = 2) const uint TQ = 1;    // query rows per invocation
 const uint CH = 8;
 
 layout(std430, binding = 0) readonly buffer QB { vec4 Q[]; };
@@ -23,51 +26,69 @@ layout(push_constant) uniform P {
 } p;
 
 void main() {
-  uint row = gl_GlobalInvocationID.x + gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x;
-  if (row >= p.batch * p.heads * p.Lq) return;
-  uint i = row % p.Lq;
-  uint h = (row / p.Lq) % p.heads;
-  uint s = row / (p.Lq * p.heads);
-  uint qb = (p.q_off + (s * p.Lq + i) * p.ldq + h * p.dh) / 4;
-  uint kb = (p.k_off + s * p.Lk * p.ldk + h * p.dh) / 4, ldk4 = p.ldk / 4;
-  uint vb = (p.v_off + s * p.Lk * p.ldv + h * p.dh) / 4, ldv4 = p.ldv / 4;
+  const uint blocks = (p.Lq + TQ - 1) / TQ;
+  uint id = gl_GlobalInvocationID.x + gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x;
+  if (id >= p.batch * p.heads * blocks) return;
+  const uint i0 = (id % blocks) * TQ;
+  const uint h = (id / blocks) % p.heads;
+  const uint s = id / (blocks * p.heads);
+  const uint kb = (p.k_off + s * p.Lk * p.ldk + h * p.dh) / 4, ldk4 = p.ldk / 4;
+  const uint vb = (p.v_off + s * p.Lk * p.ldv + h * p.dh) / 4, ldv4 = p.ldv / 4;
 
-  vec4 q[DH4];
-  vec4 acc[DH4];
-  for (uint d = 0; d < DH4; ++d) {
-    q[d] = Q[qb + d] * p.scale;
-    acc[d] = vec4(0.0);
+  vec4 q[TQ][DH4];
+  vec4 acc[TQ][DH4];
+  float mx[TQ], sum[TQ];
+  for (uint i = 0; i < TQ; ++i) {
+    // Rows past the end repeat the last one and are not written.
+    const uint qb = (p.q_off + (s * p.Lq + min(i0 + i, p.Lq - 1)) * p.ldq + h * p.dh) / 4;
+    for (uint d = 0; d < DH4; ++d) {
+      q[i][d] = Q[qb + d] * p.scale;
+      acc[i][d] = vec4(0.0);
+    }
+    mx[i] = -3.402823466e38;
+    sum[i] = 0.0;
   }
-  float mx = -3.402823466e38;
-  float sum = 0.0;
   for (uint j0 = 0; j0 < p.Lk; j0 += CH) {
-    uint n = min(CH, p.Lk - j0);
-    float l[CH];
-    float cm = mx;
-    for (uint jj = 0; jj < CH; ++jj) {
-      l[jj] = -3.402823466e38;
-      if (jj < n) {
-        uint kr = kb + (j0 + jj) * ldk4;
-        vec4 a = vec4(0.0);
-        for (uint d = 0; d < DH4; ++d) a = fma(q[d], K[kr + d], a);
-        l[jj] = (a.x + a.y) + (a.z + a.w);
-        cm = max(cm, l[jj]);
+    const uint n = min(CH, p.Lk - j0);
+    float l[TQ][CH];
+    float cm[TQ];
+    for (uint i = 0; i < TQ; ++i) cm[i] = mx[i];
+    for (uint jj = 0; jj < n; ++jj) {
+      const uint kr = kb + (j0 + jj) * ldk4;
+      vec4 a[TQ];
+      for (uint i = 0; i < TQ; ++i) a[i] = vec4(0.0);
+      for (uint d = 0; d < DH4; ++d) {
+        const vec4 k = K[kr + d];
+        for (uint i = 0; i < TQ; ++i) a[i] = fma(q[i][d], k, a[i]);
+      }
+      for (uint i = 0; i < TQ; ++i) {
+        l[i][jj] = (a[i].x + a[i].y) + (a[i].z + a[i].w);
+        cm[i] = max(cm[i], l[i][jj]);
       }
     }
-    float corr = exp(mx - cm);
-    sum *= corr;
-    for (uint d = 0; d < DH4; ++d) acc[d] *= corr;
-    for (uint jj = 0; jj < CH; ++jj) {
-      if (jj < n) {
-        float w = exp(l[jj] - cm);
-        sum += w;
-        uint vr = vb + (j0 + jj) * ldv4;
-        for (uint d = 0; d < DH4; ++d) acc[d] = fma(vec4(w), V[vr + d], acc[d]);
+    for (uint i = 0; i < TQ; ++i) {
+      const float corr = exp(mx[i] - cm[i]);
+      sum[i] *= corr;
+      for (uint d = 0; d < DH4; ++d) acc[i][d] *= corr;
+      mx[i] = cm[i];
+    }
+    for (uint jj = 0; jj < n; ++jj) {
+      const uint vr = vb + (j0 + jj) * ldv4;
+      float w[TQ];
+      for (uint i = 0; i < TQ; ++i) {
+        w[i] = exp(l[i][jj] - cm[i]);
+        sum[i] += w[i];
+      }
+      for (uint d = 0; d < DH4; ++d) {
+        const vec4 v = V[vr + d];
+        for (uint i = 0; i < TQ; ++i) acc[i][d] = fma(vec4(w[i]), v, acc[i][d]);
       }
     }
-    mx = cm;
   }
-  uint ob = (p.o_off + (s * p.Lq + i) * p.ldo + h * p.dh) / 4;
-  float inv = sum > 0.0 ? 1.0 / sum : 0.0;  // no keys: zeros, as the CPU path gives
-  for (uint d = 0; d < DH4; ++d) O[ob + d] = acc[d] * inv;
+  for (uint i = 0; i < TQ; ++i) {
+    if (i0 + i >= p.Lq) break;
+    const uint ob = (p.o_off + (s * p.Lq + i0 + i) * p.ldo + h * p.dh) / 4;
+    const float inv = sum[i] > 0.0 ? 1.0 / sum[i] : 0.0;  // no keys: zeros, as the CPU path gives
+    for (uint d = 0; d < DH4; ++d) O[ob + d] = acc[i][d] * inv;
+  }
 }

@@ -228,17 +228,22 @@ TEST_P(AttentionVk, MatchesReference) {
   ref::attention(q.data(), ld, kv.data() + inner, ld, kv.data() + 2 * inner, ld, ref.data(), inner,
                  c.batch, c.heads, c.Lq, c.Lk, c.dh, scale);
 
-  VkHarness h;
-  ops::Attention a;
-  a.q = h.upload(q); a.ldq = ld;
-  a.k = h.upload(kv); a.k_off = inner; a.ldk = ld;
-  a.v = a.k; a.v_off = 2 * inner; a.ldv = ld;
-  a.o = h.zeros(ref.size());
-  a.batch = c.batch; a.heads = c.heads; a.Lq = c.Lq; a.Lk = c.Lk; a.dh = c.dh; a.scale = scale;
-  h.rec.begin();
-  ops::attention(h.gpu, a);
-  h.rec.submit();
-  auto got = h.download(a.o, ref.size());
+  // Both kernels on every device: a workgroup per query row (kernels/attention.comp) and the
+  // query blocks of CPU devices (attention_rows.comp, where dh and the strides allow vec4s).
+  auto run = [&](const char* kernel) {
+    EnvGuard env("HAPTIC_ATTENTION_KERNEL", kernel);
+    VkHarness h;
+    ops::Attention a;
+    a.q = h.upload(q); a.ldq = ld;
+    a.k = h.upload(kv); a.k_off = inner; a.ldk = ld;
+    a.v = a.k; a.v_off = 2 * inner; a.ldv = ld;
+    a.o = h.zeros(ref.size());
+    a.batch = c.batch; a.heads = c.heads; a.Lq = c.Lq; a.Lk = c.Lk; a.dh = c.dh; a.scale = scale;
+    h.rec.begin();
+    ops::attention(h.gpu, a);
+    h.rec.submit();
+    return h.download(a.o, ref.size());
+  };
   // Outputs are convex combinations of V (|v| ≤ 2); logits of |q·k·scale| ≤ 4·√dh carry the
   // rounding of a dh-term dot product into the weights, so allow 8·√dh·u·max|v|·(1+|logit|max).
   double tol = 8 * std::sqrt(double(c.dh)) * kU * 2.0 * (1 + 4 * std::sqrt(double(c.dh)));
@@ -265,10 +270,13 @@ TEST_P(AttentionVk, MatchesReference) {
         }
       }
   EXPECT_LE(max_abs_diff(ref, naive), 1e-5) << "the CPU reference disagrees with a naive evaluation";
-  double err = max_abs_diff(got, ref);
-  std::printf("attention b%d h%d q%d k%d d%d: max error %.3g (tolerance %.3g)\n", c.batch, c.heads,
-              c.Lq, c.Lk, c.dh, err, tol);
-  EXPECT_LE(err, tol);
+  for (const char* kernel : {"generic", "rows"}) {
+    SCOPED_TRACE(kernel);
+    double err = max_abs_diff(run(kernel), ref);
+    std::printf("attention b%d h%d q%d k%d d%d %s: max error %.3g (tolerance %.3g)\n", c.batch,
+                c.heads, c.Lq, c.Lk, c.dh, kernel, err, tol);
+    EXPECT_LE(err, tol);
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(
@@ -278,7 +286,10 @@ INSTANTIATE_TEST_SUITE_P(
                     AttnCase{1, 8, 8, 8, 64},       // cross-view over 8 frames
                     AttnCase{3, 3, 5, 7, 10}, AttnCase{1, 1, 1, 1, 1}, AttnCase{2, 5, 33, 129, 17},
                     AttnCase{1, 2, 3, 300, 128}, AttnCase{1, 1, 1, 400, 256},
-                    AttnCase{1, 1, 2, 1000, 32}),
+                    AttnCase{1, 1, 2, 1000, 32},
+                    // Query blocks of attention_rows.comp with a short last block: 16 rows
+                    // (Lq ≥ 64) and 4 rows per invocation.
+                    AttnCase{1, 3, 70, 50, 12}, AttnCase{2, 2, 5, 37, 8}),
     [](const auto& info) {
       const auto& c = info.param;
       return "b" + std::to_string(c.batch) + "h" + std::to_string(c.heads) + "q" +

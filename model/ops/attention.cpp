@@ -1,5 +1,6 @@
 #include "model/ops/ops.h"
 
+#include <algorithm>
 #include <cstdlib>
 #include <stdexcept>
 #include <string>
@@ -25,7 +26,7 @@ void attention(Gpu& g, const Attention& a, const char* label) {
                 a.ldq ? a.ldq : inner, a.ldk ? a.ldk : inner, a.ldv ? a.ldv : inner,
                 a.ldo ? a.ldo : inner, a.scale};
   uint64_t n = static_cast<uint64_t>(a.batch) * a.heads * a.Lq;
-  // CPU devices (lavapipe): an invocation per query row, vec4 loads, no barriers
+  // CPU devices (lavapipe): an invocation per block of query rows, vec4 loads, no barriers
   // (kernels/attention_rows.comp), where every offset and stride allows vec4s.
   const bool vec4s = a.dh % 4 == 0 && push.ldq % 4 == 0 && push.ldk % 4 == 0 &&
                      push.ldv % 4 == 0 && push.ldo % 4 == 0 && a.q_off % 4 == 0 &&
@@ -34,10 +35,16 @@ void attention(Gpu& g, const Attention& a, const char* label) {
   const char* force = std::getenv("HAPTIC_ATTENTION_KERNEL");
   const bool rows = force ? std::string(force) == "rows" : g.ctx.info().type == "cpu";
   if (rows && vec4s) {
+    // Query rows per invocation: each key and value load serves that many. Measured on the ViT
+    // window (16 heads, 192 queries and keys, d80; % of the FMA-peak shader): 1: 1.3, 4: 4.7,
+    // 8: 10, 12: 11, 16: 14, 24: 13 (the register blocks spill). The decoder's 8 frames
+    // (8 queries, 8 keys): 4: 7.9, 8: 5.6 (too few invocations left for the threads).
+    const uint32_t tq = a.Lq >= 64 ? 16 : uint32_t(std::min(a.Lq, 4));
+    const uint64_t blocks = (uint64_t(a.Lq) + tq - 1) / tq;
     const hvk::Pipeline& p =
-        g.pipeline("attention_rows", 4, sizeof(AttnPush), {64u, uint32_t(a.dh / 4)});
+        g.pipeline("attention_rows", 4, sizeof(AttnPush), {8u, uint32_t(a.dh / 4), tq});
     g.dispatch_1d(p, {hvk::in(a.q), hvk::in(a.k), hvk::in(a.v), hvk::out(a.o)}, &push,
-                  sizeof(push), n, 64, label);
+                  sizeof(push), uint64_t(a.batch) * a.heads * blocks, 8, label);
     return;
   }
   // A workgroup per query row and head.
