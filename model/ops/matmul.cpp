@@ -28,12 +28,13 @@ Plan plan(const Gpu& g, const Linear& a, uint32_t ldx) {
     // Lavapipe pays per element loaded into a lane, so the register block is as large as pays
     // (measured on the ViT shapes: 4×4 12 %, 8×8 19 %, 16×16 29 %, 24×16 and 32×16 fall
     // back to 22 % and 16 % of the FMA-peak shader as spills grow). A few rows (the decoder's
-    // per-frame tokens) take a block of their own height and more groups along N.
+    // per-frame tokens) take a block of their own height and 16 columns: each W load then
+    // serves all the rows, and per 4 k an invocation loads TM + 16 vec4s for 64·TM FMAs
+    // (8 columns: TM + 8 for 32·TM). Measured at M = 8 on lavapipe under load 10-14, best of 9
+    // runs: 8x512x1024 8.6 -> 7.4 ms, 8x1024x512 23 -> 6.7 ms, 8x1024x1024 52 -> 33 ms; 24
+    // columns is no better.
     uint32_t tm = 16, tn = 16;
-    if (a.M <= 8) {
-      tm = a.M <= 1 ? 1 : a.M <= 2 ? 2 : a.M <= 4 ? 4 : 8;
-      tn = 8;
-    }
+    if (a.M <= 8) tm = a.M <= 1 ? 1 : a.M <= 2 ? 2 : a.M <= 4 ? 4 : 8;
     return {a.w_f16 ? "matmul_lp_f16w" : "matmul_lp", 8, 1, tm, tn, 8 * tn, tm};
   }
   if (k == MatmulKernel::Tiled) return {a.w_f16 ? "matmul_tiled_f16w" : "matmul_tiled", 16, 16, 4, 4, 64, 64};
