@@ -14,8 +14,10 @@ layout(std430, binding = 3) readonly buffer JS { float j_shapedirs[]; };  // (J,
 layout(std430, binding = 4) readonly buffer PB { int parents[]; };        // (J)
 layout(std430, binding = 5) writeonly buffer AB { float A[]; };       // (N, J, 12)
 layout(std430, binding = 6) writeonly buffer JB { float joints[]; };  // (N, J, 3)
-layout(std430, binding = 7) writeonly buffer FB { float feat[]; };    // (N, 9(J-1))
-layout(push_constant) uniform P { uint N, J, nb, r_off, b_off, ldb; } p;
+layout(std430, binding = 7) writeonly buffer FB { float feat[]; };    // row n at n·ldf, 9(J-1) used
+// ldf ≥ 9(J−1): the feature's row stride; the entries past 9(J−1) are written as zeros (the
+// rows of 4 of mano_skin_lp.comp).
+layout(push_constant) uniform P { uint N, J, nb, r_off, b_off, ldb, ldf; } p;
 
 void main() {
   uint n = gl_GlobalInvocationID.x;
@@ -37,7 +39,8 @@ void main() {
   uint P9 = 9 * (p.J - 1);
   for (uint j = 1; j < p.J; ++j)
     for (uint e = 0; e < 9; ++e)
-      feat[n * P9 + (j - 1) * 9 + e] = R[rb + j * 9 + e] - ((e % 4 == 0) ? 1.0 : 0.0);
+      feat[n * p.ldf + (j - 1) * 9 + e] = R[rb + j * 9 + e] - ((e % 4 == 0) ? 1.0 : 0.0);
+  for (uint k = P9; k < p.ldf; ++k) feat[n * p.ldf + k] = 0.0;
   for (uint j = 0; j < p.J; ++j) {
     // GLSL matrices are column-major: column c holds R[.][c].
     uint o = rb + j * 9;

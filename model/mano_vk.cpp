@@ -2,7 +2,10 @@
 
 #include "model/ref/mano_ref.h"
 
+#include <algorithm>
+#include <cstdlib>
 #include <string>
+#include <vector>
 
 namespace haptic {
 
@@ -19,8 +22,10 @@ hvk::Slice put(ops::Device& dev, hvk::Arena& a, const std::vector<T>& v) {
   return put(dev, a, v.data(), v.size() * sizeof(T));
 }
 
-struct PosePush { uint32_t N, J, nb, r_off, b_off, ldb; };
+struct PosePush { uint32_t N, J, nb, r_off, b_off, ldb, ldf; };
 struct SkinPush { uint32_t N, V, J, nb, b_off, ldb; };
+struct SkinLpPush { uint32_t N, V, J, nb, b_off, ldb, P4; };
+constexpr uint32_t kSkinItems = 8;  // TN of kernels/mano_skin_lp.comp
 struct GatherPush { uint32_t N, V, J, K; };
 }  // namespace
 
@@ -39,7 +44,20 @@ ManoVk::ManoVk(const ManoModel& m, ops::Device& dev, hvk::Arena& w) : m_(m) {
   parents_ = put(dev, w, m_.parents);
   v_template_ = put(dev, w, m_.v_template);
   shapedirs_ = put(dev, w, m_.shapedirs.empty() ? std::vector<float>(1, 0.f) : m_.shapedirs);
-  posedirs_ = put(dev, w, m_.posedirs);
+  const char* force = std::getenv("HAPTIC_MANO_KERNEL");
+  lp_ = force ? std::string(force) == "lp" : dev.ctx().info().type == "cpu";
+  const uint32_t P = m_.P();
+  p4_ = (P + 3) / 4 * 4;
+  if (lp_) {
+    // (P, 3V) -> (V, 3, P4), zero-padded: each vertex coordinate's directions contiguous.
+    const size_t V3 = size_t(m_.V) * 3;
+    std::vector<float> pd(std::max<size_t>(V3 * p4_, 1), 0.f);
+    for (size_t k = 0; k < P; ++k)
+      for (size_t col = 0; col < V3; ++col) pd[col * p4_ + k] = m_.posedirs[k * V3 + col];
+    posedirs_ = put(dev, w, pd);
+  } else {
+    posedirs_ = put(dev, w, m_.posedirs);
+  }
   weights_ = put(dev, w, m_.lbs_weights);
   joint_map_ = put(dev, w, m_.joint_map);
   tips_ = put(dev, w, m_.fingertips.empty() ? std::vector<int32_t>(1, 0) : m_.fingertips);
@@ -51,21 +69,31 @@ ManoVk::Out ManoVk::record(ops::Gpu& g, hvk::Arena& acts, const hvk::Slice& R, u
   const size_t f = sizeof(float);
   Out o;
   hvk::Slice A = acts.alloc(size_t(N) * J * 12 * f);
-  hvk::Slice feat = acts.alloc(size_t(N) * P * f);
+  const uint32_t ldf = lp_ ? p4_ : P;
+  hvk::Slice feat = acts.alloc(std::max<size_t>(size_t(N) * ldf, 1) * f);
   o.joints16 = acts.alloc(size_t(N) * J * 3 * f);
   o.vertices = acts.alloc(size_t(N) * V * 3 * f);
   o.joints = acts.alloc(size_t(N) * K * 3 * f);
 
-  PosePush pp{uint32_t(N), J, nb, r_off, b_off, ldb};
+  PosePush pp{uint32_t(N), J, nb, r_off, b_off, ldb, ldf};
   const auto& pose = g.pipeline("mano_pose", 8, sizeof(pp), {32u});
   g.dispatch_1d(pose, {hvk::in(R), hvk::in(betas), hvk::in(j_template_), hvk::in(j_shapedirs_),
                        hvk::in(parents_), hvk::out(A), hvk::out(o.joints16), hvk::out(feat)},
                 &pp, sizeof(pp), uint64_t(N), 32, "mano pose");
-  SkinPush sp{uint32_t(N), V, J, nb, b_off, ldb};
-  const auto& skin = g.pipeline("mano_skin", 8, sizeof(sp), {64u});
-  g.dispatch_1d(skin, {hvk::in(betas), hvk::in(feat), hvk::in(A), hvk::in(v_template_),
-                       hvk::in(shapedirs_), hvk::in(posedirs_), hvk::in(weights_), hvk::out(o.vertices)},
-                &sp, sizeof(sp), uint64_t(N) * V, 64, "mano skin");
+  if (lp_) {
+    SkinLpPush sp{uint32_t(N), V, J, nb, b_off, ldb, p4_};
+    const auto& skin = g.pipeline("mano_skin_lp", 8, sizeof(sp), {8u, kSkinItems});
+    const uint64_t blocks = (uint64_t(N) + kSkinItems - 1) / kSkinItems;
+    g.dispatch_1d(skin, {hvk::in(betas), hvk::in(feat), hvk::in(A), hvk::in(v_template_),
+                         hvk::in(shapedirs_), hvk::in(posedirs_), hvk::in(weights_), hvk::out(o.vertices)},
+                  &sp, sizeof(sp), blocks * V, 8, "mano skin");
+  } else {
+    SkinPush sp{uint32_t(N), V, J, nb, b_off, ldb};
+    const auto& skin = g.pipeline("mano_skin", 8, sizeof(sp), {64u});
+    g.dispatch_1d(skin, {hvk::in(betas), hvk::in(feat), hvk::in(A), hvk::in(v_template_),
+                         hvk::in(shapedirs_), hvk::in(posedirs_), hvk::in(weights_), hvk::out(o.vertices)},
+                  &sp, sizeof(sp), uint64_t(N) * V, 64, "mano skin");
+  }
   GatherPush gp{uint32_t(N), V, J, K};
   const auto& gather = g.pipeline("mano_gather", 5, sizeof(gp), {64u});
   g.dispatch_1d(gather, {hvk::in(o.joints16), hvk::in(o.vertices), hvk::in(joint_map_),

@@ -47,20 +47,24 @@ TEST(ManoVk, MatchesFixture) {
   const ArrayMap io = read_npz(io_path);
   const Array& pose = require(io, "full_pose", "mano_io.npz");
   const int N = int(pose.dim(0));
-  const auto got = run_vk(m, pose.to_f32(), require(io, "betas", "mano_io.npz").to_f32(), N);
-  for (auto [key, values] : {std::pair{"vertices", &got.vertices}, {"joints", &got.joints},
-                             {"joints16", &got.joints16}}) {
-    const auto want = require(io, std::string(key) + "__f64", "mano_io.npz").to_f64();
-    const double noise = io.at(std::string("noise__") + key).to_f64()[0];
-    double mx = 0, err = 0;
-    ASSERT_EQ(values->size(), want.size()) << key;
-    for (size_t i = 0; i < want.size(); ++i) {
-      mx = std::max(mx, std::abs(want[i]));
-      err = std::max(err, std::abs(double((*values)[i]) - want[i]));
+  for (const char* kernel : {"generic", "lp"}) {
+    SCOPED_TRACE(kernel);
+    EnvGuard env("HAPTIC_MANO_KERNEL", kernel);
+    const auto got = run_vk(m, pose.to_f32(), require(io, "betas", "mano_io.npz").to_f32(), N);
+    for (auto [key, values] : {std::pair{"vertices", &got.vertices}, {"joints", &got.joints},
+                               {"joints16", &got.joints16}}) {
+      const auto want = require(io, std::string(key) + "__f64", "mano_io.npz").to_f64();
+      const double noise = io.at(std::string("noise__") + key).to_f64()[0];
+      double mx = 0, err = 0;
+      ASSERT_EQ(values->size(), want.size()) << key;
+      for (size_t i = 0; i < want.size(); ++i) {
+        mx = std::max(mx, std::abs(want[i]));
+        err = std::max(err, std::abs(double((*values)[i]) - want[i]));
+      }
+      const double tol = std::max(50 * noise, 1e-5 * mx);
+      std::printf("  %-7s %-10s max err %.3e  tol %.3e  (noise %.2e)\n", kernel, key, err, tol, noise);
+      EXPECT_LE(err, tol) << key;
     }
-    const double tol = std::max(50 * noise, 1e-5 * mx);
-    std::printf("  %-10s max err %.3e  tol %.3e  (noise %.2e)\n", key, err, tol, noise);
-    EXPECT_LE(err, tol) << key;
   }
 }
 
@@ -81,16 +85,22 @@ TEST_P(ManoVkBatch, MatchesCpuPath) {
   }
   for (auto& b : betas) b = float(nd(rng));
   const auto want = ref::ManoRef(m).forward(R.data(), betas.data(), N);
-  const auto got = run_vk(m, R, betas, N);
-  const double tol = 1e-5 * max_abs(want.vertices);
-  const double ev = max_abs_diff(got.vertices, want.vertices);
-  const double ej = max_abs_diff(got.joints, want.joints);
-  std::printf("  N=%d vertices max err %.3e, joints %.3e, tol %.3e\n", N, ev, ej, tol);
-  EXPECT_LE(ev, tol);
-  EXPECT_LE(ej, tol);
+  // Both skinning kernels on every device (mano_skin.comp, and mano_skin_lp.comp of CPU
+  // devices with its blocks of 8 items: 7 and 13 leave a short last block).
+  for (const char* kernel : {"generic", "lp"}) {
+    SCOPED_TRACE(kernel);
+    EnvGuard env("HAPTIC_MANO_KERNEL", kernel);
+    const auto got = run_vk(m, R, betas, N);
+    const double tol = 1e-5 * max_abs(want.vertices);
+    const double ev = max_abs_diff(got.vertices, want.vertices);
+    const double ej = max_abs_diff(got.joints, want.joints);
+    std::printf("  %s N=%d vertices max err %.3e, joints %.3e, tol %.3e\n", kernel, N, ev, ej, tol);
+    EXPECT_LE(ev, tol);
+    EXPECT_LE(ej, tol);
+  }
 }
 
-INSTANTIATE_TEST_SUITE_P(Batches, ManoVkBatch, testing::Values(1, 7, 64));
+INSTANTIATE_TEST_SUITE_P(Batches, ManoVkBatch, testing::Values(1, 7, 13, 64));
 
 }  // namespace
 }  // namespace haptic::test

@@ -13,8 +13,6 @@
 
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
-#include <optional>
 #include <string>
 
 namespace haptic::test {
@@ -188,25 +186,6 @@ TEST(MatmulFamily, ChosenPerDevice) {
   VkHarness h;
   if (h.gpu.ctx.info().type == "cpu") EXPECT_FALSE(h.gpu.ctx.info().coop_matmul_f16);
 }
-
-// Sets an environment variable (a kernel choice) for one scope and puts the old value back.
-class EnvGuard {
- public:
-  EnvGuard(const char* name, const char* value) : name_(name) {
-    if (const char* old = std::getenv(name)) old_ = old;
-    ::setenv(name, value, 1);
-  }
-  ~EnvGuard() {
-    if (old_) ::setenv(name_.c_str(), old_->c_str(), 1);
-    else ::unsetenv(name_.c_str());
-  }
-  EnvGuard(const EnvGuard&) = delete;
-  EnvGuard& operator=(const EnvGuard&) = delete;
-
- private:
-  std::string name_;
-  std::optional<std::string> old_;
-};
 
 struct AttnCase {
   int batch, heads, Lq, Lk, dh;
