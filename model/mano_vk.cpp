@@ -25,7 +25,10 @@ hvk::Slice put(ops::Device& dev, hvk::Arena& a, const std::vector<T>& v) {
 struct PosePush { uint32_t N, J, nb, r_off, b_off, ldb, ldf; };
 struct SkinPush { uint32_t N, V, J, nb, b_off, ldb; };
 struct SkinLpPush { uint32_t N, V, J, nb, b_off, ldb, P4; };
-constexpr uint32_t kSkinItems = 8;  // TN of kernels/mano_skin_lp.comp
+// TN (items) and TV (vertices) of kernels/mano_skin_lp.comp's block. Measured on lavapipe,
+// 512 hands, % of the FMA-peak shader (load 8-12, one run each): 8×1 3.0, 8×4 5.3-6.4,
+// 4×4 4.7, 8×8 7.1-8.7, 8×16 7.0, 16×4 5.4, 16×8 11.9.
+constexpr uint32_t kSkinItems = 16, kSkinVerts = 8;
 struct GatherPush { uint32_t N, V, J, K; };
 }  // namespace
 
@@ -82,11 +85,12 @@ ManoVk::Out ManoVk::record(ops::Gpu& g, hvk::Arena& acts, const hvk::Slice& R, u
                 &pp, sizeof(pp), uint64_t(N), 32, "mano pose");
   if (lp_) {
     SkinLpPush sp{uint32_t(N), V, J, nb, b_off, ldb, p4_};
-    const auto& skin = g.pipeline("mano_skin_lp", 8, sizeof(sp), {8u, kSkinItems});
-    const uint64_t blocks = (uint64_t(N) + kSkinItems - 1) / kSkinItems;
+    const uint32_t tn = kSkinItems, tv = kSkinVerts;
+    const auto& skin = g.pipeline("mano_skin_lp", 8, sizeof(sp), {8u, tn, tv});
+    const uint64_t blocks = (uint64_t(N) + tn - 1) / tn * ((V + tv - 1) / tv);
     g.dispatch_1d(skin, {hvk::in(betas), hvk::in(feat), hvk::in(A), hvk::in(v_template_),
                          hvk::in(shapedirs_), hvk::in(posedirs_), hvk::in(weights_), hvk::out(o.vertices)},
-                  &sp, sizeof(sp), blocks * V, 8, "mano skin");
+                  &sp, sizeof(sp), blocks, 8, "mano skin");
   } else {
     SkinPush sp{uint32_t(N), V, J, nb, b_off, ldb};
     const auto& skin = g.pipeline("mano_skin", 8, sizeof(sp), {64u});

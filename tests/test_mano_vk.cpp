@@ -86,7 +86,8 @@ TEST_P(ManoVkBatch, MatchesCpuPath) {
   for (auto& b : betas) b = float(nd(rng));
   const auto want = ref::ManoRef(m).forward(R.data(), betas.data(), N);
   // Both skinning kernels on every device (mano_skin.comp, and mano_skin_lp.comp of CPU
-  // devices with its blocks of 8 items: 7 and 13 leave a short last block).
+  // devices with its blocks of 16 items and 8 vertices: 7, 13 and 20 leave a short last item
+  // block, and the synthetic hand's 778 vertices a short last vertex block).
   for (const char* kernel : {"generic", "lp"}) {
     SCOPED_TRACE(kernel);
     EnvGuard env("HAPTIC_MANO_KERNEL", kernel);
@@ -100,7 +101,7 @@ TEST_P(ManoVkBatch, MatchesCpuPath) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Batches, ManoVkBatch, testing::Values(1, 7, 13, 64));
+INSTANTIATE_TEST_SUITE_P(Batches, ManoVkBatch, testing::Values(1, 7, 13, 20, 64));
 
 }  // namespace
 }  // namespace haptic::test
