@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(haptic_vk LANGUAGES C CXX)
+project(haptic_vk VERSION 0.1.0 LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -9,9 +9,11 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
 endif()
 
-# The CPU path is a real backend: tune it for the machine that builds it unless told not to
-# (packagers building for other machines turn this off).
-option(HAPTIC_NATIVE "Compile the CPU path with -march=native" ON)
+# The build runs on any CPU of its architecture: the CPU path's hot kernels are compiled once per
+# instruction-set level and pick the best one at run time (model/ref/cpu_isa.h), as OpenBLAS
+# does. HAPTIC_NATIVE tunes everything else for the building machine too, for local builds
+# only (the binary may then not run elsewhere; tools/bench_portable.sh compares the two).
+option(HAPTIC_NATIVE "Compile everything with -march=native (local builds only)" OFF)
 option(HAPTIC_BUILD_TESTS "Build the tests" ON)
 option(HAPTIC_BUILD_HOST "Build the haptic program (needs OpenCV)" ON)
 option(HAPTIC_FUZZ "Build the libFuzzer targets of tests/fuzz (clang only; see tools/fuzz.sh)" OFF)
@@ -57,3 +59,7 @@ endif()
 if(HAPTIC_FUZZ)
   add_subdirectory(tests/fuzz)
 endif()
+
+# cmake --install and cpack -G DEB (after every target exists).
+include(tools/cmake/install.cmake)
+include(tools/cmake/package.cmake)

@@ -21,8 +21,14 @@ add_library(haptic_formats STATIC config.cpp network_io.cpp ${HAPTIC_FORMATS_SRC
 target_include_directories(haptic_formats PUBLIC "${CMAKE_SOURCE_DIR}" "${CMAKE_BINARY_DIR}")
 target_link_libraries(haptic_formats PUBLIC nlohmann_json::nlohmann_json PRIVATE PkgConfig::LIBZIP yaml-cpp)
 
+include("${CMAKE_SOURCE_DIR}/tools/cmake/isa_units.cmake")
+
 file(GLOB HAPTIC_REF_SRC CONFIGURE_DEPENDS ref/*.cpp)
 add_library(haptic_ref STATIC ${HAPTIC_REF_SRC})
+# The hot kernels once per instruction-set level, chosen at run time (ref/cpu_isa.h).
+file(GLOB HAPTIC_REF_ISA_SRC CONFIGURE_DEPENDS ref/isa/*.cpp)
+haptic_isa_units(haptic_ref kernels DEPS haptic_formats Eigen3::Eigen OpenMP::OpenMP_CXX
+                 SOURCES ${HAPTIC_REF_ISA_SRC})
 # OpenBLAS by its own name: Debian's generic libblas.so.3 may be the netlib reference (~100x
 # slower). model/ref/gemm.cpp checks at run time which kernels it uses.
 pkg_check_modules(OPENBLAS REQUIRED IMPORTED_TARGET openblas)
@@ -30,8 +36,11 @@ target_link_libraries(haptic_ref PUBLIC haptic_formats Eigen3::Eigen OpenMP::Ope
                       PRIVATE PkgConfig::OPENBLAS)
 
 add_library(haptic_detector STATIC detector/graph_plan.cpp detector/graph_cpu.cpp
-            detector/gemm_epilogue.cpp detector/depthwise_cpu.cpp detector/cpu_pool.cpp)
+            detector/gemm_epilogue.cpp detector/depthwise_cpu.cpp detector/detector_kernels.cpp
+            detector/cpu_pool.cpp)
 target_link_libraries(haptic_detector PUBLIC haptic_ref OpenMP::OpenMP_CXX)
+file(GLOB HAPTIC_DETECTOR_ISA_SRC CONFIGURE_DEPENDS detector/isa/*.cpp)
+haptic_isa_units(haptic_detector kernels DEPS haptic_ref SOURCES ${HAPTIC_DETECTOR_ISA_SRC})
 
 file(GLOB HAPTIC_MODEL_SRC CONFIGURE_DEPENDS *.cpp ops/*.cpp)
 list(REMOVE_ITEM HAPTIC_MODEL_SRC "${CMAKE_CURRENT_SOURCE_DIR}/config.cpp"

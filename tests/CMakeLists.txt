@@ -9,7 +9,12 @@ set(HAPTIC_TEST_ENV
     "LP_NUM_THREADS=2"
     "HAPTIC_FIXTURES=${HAPTIC_FIXTURES_DIR}"
     "HAPTIC_SOURCE=${CMAKE_SOURCE_DIR}"
-    "HAPTIC_BUILD=${CMAKE_BINARY_DIR}")
+    "HAPTIC_BUILD=${CMAKE_BINARY_DIR}"
+    "HAPTIC_CMAKE=${CMAKE_COMMAND}"
+    "HAPTIC_CPACK=${CMAKE_CPACK_COMMAND}")
+# These also run with the CPU kernels forced to the baseline level (model/ref/cpu_isa.h), as on
+# a CPU without AVX2, against the same fixtures and tolerances.
+set(HAPTIC_BASELINE_ISA_TESTS test_ops_ref test_graph_cpu test_cpu_isa)
 
 add_library(haptic_testmain STATIC test_main.cpp testutil.cpp)
 target_link_libraries(haptic_testmain PUBLIC GTest::gtest haptic_model)
@@ -30,6 +35,11 @@ foreach(src IN LISTS HAPTIC_TESTS)
   string(REPLACE ";" [=[\\\\\\\;]=] env_escaped "${HAPTIC_TEST_ENV}")
   gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60
                        PROPERTIES ENVIRONMENT "${env_escaped}" TIMEOUT 1200)
+  if(name IN_LIST HAPTIC_BASELINE_ISA_TESTS)
+    string(REPLACE ";" [=[\\\\\\\;]=] env_baseline "${HAPTIC_TEST_ENV};HAPTIC_CPU_ISA=baseline")
+    gtest_discover_tests(${name} TEST_PREFIX "isa_baseline." DISCOVERY_MODE PRE_TEST
+                         DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${env_baseline}" TIMEOUT 1200)
+  endif()
 endforeach()
 
 file(GLOB HAPTIC_PY_TESTS CONFIGURE_DEPENDS py/test_*.py)

@@ -6,9 +6,9 @@
 // time packing and threading (measured here: OpenBLAS 13–30 GFLOP/s per core on these
 // shapes); this kernel keeps a 6-row × 2-packet block of Y in registers over the whole K, with
 // W packed once at load, applies the epilogue on the registers, and splits M over the
-// detector's thread pool (cpu_pool.h). Written on Eigen's packet layer, so it is AVX2+FMA,
-// AVX-512 or SSE as the build targets (the project's CPU code convention; checked with a
-// build without -march=native: 4-float packets, same results), never hand-picked intrinsics.
+// detector's thread pool (cpu_pool.h). Written on Eigen's packet layer (never hand-picked
+// intrinsics), compiled once per instruction-set level (AVX-512, AVX2+FMA, baseline SSE) and
+// chosen at run time (isa/detector_kernels.h).
 #include "model/io/tflite.h"
 #include "model/ref/conv_ref.h"
 
@@ -32,7 +32,10 @@ struct PackedWeights {
   int K = 0, O = 0, panel = 0;
   std::vector<float> data;  // ceil(O / panel) panels of (K, panel)
 };
+// Packed for the kernels in use; the second form for a given panel width (a level's
+// DetectorKernels::panel), which the kernels check.
 PackedWeights pack_weights(const float* w, int O, int K);
+PackedWeights pack_weights(const float* w, int O, int K, int panel);
 
 // Y (M, O) with row stride O; X (M, K) with row stride ldx. Y must not overlap X or the
 // residual.

@@ -1,8 +1,10 @@
 #include "model/ref/gemm.h"
 
 #include "model/io/array.h"
+#include "model/ref/cpu_isa.h"
+#include "model/ref/isa/ref_kernels.h"
 
-#include <Eigen/Core>
+#include <Eigen/Core>  // the version, for the description
 #include <cblas.h>
 #include <omp.h>
 
@@ -17,7 +19,6 @@ namespace {
 
 using RowMat = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 using StrideO = Eigen::OuterStride<>;
-using MapCS = Eigen::Map<const RowMat, 0, StrideO>;
 using MapS = Eigen::Map<RowMat, 0, StrideO>;
 
 std::string lower(std::string s) {
@@ -48,13 +49,11 @@ Choice choose() {
     return c;
   }
   const std::string core = openblas_core();
-#if defined(__x86_64__) && defined(__AVX512F__)
-  // Eigen is built with AVX-512 here; OpenBLAS with AVX2 kernels reaches about half the peak.
-  if (__builtin_cpu_supports("avx512f") && !core_has_avx512(core)) {
+  // Eigen runs AVX-512 here; OpenBLAS with AVX2 kernels reaches about half the peak.
+  if (cpu_isa() == CpuIsa::Avx512 && !core_has_avx512(core)) {
     c.lib = GemmLib::Eigen;
     c.why = "OpenBLAS uses its " + core + " kernels (OPENBLAS_CORETYPE?) on an AVX-512 CPU";
   }
-#endif
   return c;
 }
 
@@ -87,7 +86,8 @@ void set_gemm_lib(GemmLib lib) {
 
 std::string gemm_description() {
   const Choice& c = choice();
-  const std::string threads = std::to_string(omp_get_max_threads()) + " threads";
+  const std::string threads = std::to_string(omp_get_max_threads()) + " threads, " +
+                              isa_name(cpu_isa()) + " kernels";
   if (c.lib == GemmLib::OpenBlas) {
     std::string cfg = openblas_get_config();
     const auto sp = cfg.find(' ', cfg.find(' ') + 1);  // "OpenBLAS 0.3.21"
@@ -111,13 +111,7 @@ void gemm_nt(const float* X, int ldx, const float* W, int ldw, float* Y, int ldy
                 ldy);
     return;
   }
-  MapS y(Y, M, N, StrideO(ldy));
-  MapCS x(X, M, K, StrideO(ldx)), w(W, N, K, StrideO(ldw));
-  if (beta == 0.f) y.noalias() = x * w.transpose();
-  else {
-    if (beta != 1.f) y *= beta;
-    y.noalias() += x * w.transpose();
-  }
+  ref_kernels().gemm_nt(X, ldx, W, ldw, Y, ldy, M, N, K, beta);
 }
 
 }  // namespace haptic::ref

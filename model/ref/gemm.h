@@ -1,8 +1,8 @@
 #pragma once
 // The CPU path's matrix product. OpenBLAS (linked by name, never the generic libblas, which
 // Debian may point at the netlib reference) where its kernels match the CPU; Eigen's own GEMM
-// where they do not (e.g. OPENBLAS_CORETYPE forcing AVX2 kernels on an AVX-512 CPU: Eigen,
-// compiled for the machine, is then faster). HAPTIC_CPU_GEMM=openblas|eigen overrides.
+// where they do not (e.g. OPENBLAS_CORETYPE forcing AVX2 kernels on an AVX-512 CPU: Eigen's
+// AVX-512 unit, chosen at run time as in cpu_isa.h, is then faster). HAPTIC_CPU_GEMM=openblas|eigen overrides.
 #include <string>
 
 namespace haptic::ref {

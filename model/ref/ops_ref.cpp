@@ -3,9 +3,7 @@
 #include "model/io/array.h"
 
 #include "model/ref/gemm.h"
-
-#include <Eigen/Core>
-#include <unsupported/Eigen/SpecialFunctions>
+#include "model/ref/isa/ref_kernels.h"
 
 #include <algorithm>
 #include <cmath>
@@ -14,52 +12,6 @@
 #include <vector>
 
 namespace haptic::ref {
-
-namespace {
-
-using RowMat = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-using MapC = Eigen::Map<const RowMat>;
-using Map = Eigen::Map<RowMat>;
-using StrideO = Eigen::OuterStride<>;
-using MapCS = Eigen::Map<const RowMat, 0, StrideO>;
-using MapS = Eigen::Map<RowMat, 0, StrideO>;
-
-using ArrC = Eigen::Map<const Eigen::ArrayXf>;
-using Arr = Eigen::Map<Eigen::ArrayXf>;
-
-// The exact-erf GELU, vectorised: Eigen's erf is a rational fit accurate to a few ulp (the
-// same kind of fit PyTorch's vectorised CPU GELU uses).
-inline void gelu_row(float* y, int n) {
-  Arr v(y, n);
-  v = 0.5f * v * (1.f + (v * 0.70710678118654752f).erf());
-}
-
-// Element-wise passes go parallel only where the work outweighs waking the threads.
-inline bool worth_threads(int64_t elems) { return elems > 65536; }
-
-// Bias, activation and residual in one pass over Y after the GEMM wrote X·Wᵀ there.
-void epilogue(float* Y, const float* b, int M, int N, Act act, const float* R) {
-#pragma omp parallel for schedule(static) if (worth_threads(int64_t(M) * N))
-  for (int m = 0; m < M; ++m) {
-    float* y = Y + int64_t(m) * N;
-    Arr v(y, N);
-    if (b) v += ArrC(b, N);
-    if (act == Act::Gelu) gelu_row(y, N);
-    if (R) v += ArrC(R + int64_t(m) * N, N);
-  }
-}
-
-// Y = R + b (either may be null, not both), so a GEMM with beta = 1 lands the product on
-// the residual and the bias.
-void seed_residual(float* Y, const float* R, const float* b, int M, int N) {
-#pragma omp parallel for schedule(static) if (worth_threads(int64_t(M) * N))
-  for (int m = 0; m < M; ++m) {
-    Arr y(Y + int64_t(m) * N, N);
-    if (!R) y = ArrC(b, N);
-    else if (R != Y) y = ArrC(R + int64_t(m) * N, N);
-    if (R && b) y += ArrC(b, N);
-  }
-}
 
 // Scratch that lives as long as its thread: a fresh page costs ~10 µs on first touch, so the
 // hot loops must not allocate.
@@ -76,15 +28,13 @@ float* scratch(size_t n) {
   return reinterpret_cast<float*>((p + 63) & ~uintptr_t{63});
 }
 
-}  // namespace
-
 void linear(const float* X, const float* W, const float* b, float* Y, int M, int N, int K, Act act,
             const float* R) {
   if (M <= 0 || N <= 0) return;
   if (act == Act::None && (R || b)) {
     // Residual and bias first, then the product accumulates onto them: one pass, no temporary,
     // and Y may alias R.
-    seed_residual(Y, R, b, M, N);
+    ref_kernels().seed_residual(Y, R, b, M, N);
     gemm_nt(X, K, W, K, Y, N, M, N, K, 1.f);
     return;
   }
@@ -92,18 +42,11 @@ void linear(const float* X, const float* W, const float* b, float* Y, int M, int
     // GELU before the residual needs the product apart from R.
     float* g = scratch(size_t(M) * N);
     gemm_nt(X, K, W, K, g, N, M, N, K, 0.f);
-#pragma omp parallel for schedule(static) if (worth_threads(int64_t(M) * N))
-    for (int m = 0; m < M; ++m) {
-      float* gm = g + int64_t(m) * N;
-      Arr v(gm, N);
-      if (b) v += ArrC(b, N);
-      gelu_row(gm, N);
-      Arr(Y + int64_t(m) * N, N) += v;
-    }
+    ref_kernels().add_bias_gelu(g, b, Y, M, N);
     return;
   }
   gemm_nt(X, K, W, K, Y, N, M, N, K, 0.f);
-  if (b || act != Act::None || R) epilogue(Y, b, M, N, act, R);
+  if (b || act != Act::None || R) ref_kernels().bias_act_residual(Y, b, M, N, act, R);
 }
 
 void linear_f16w(const float* X, const uint16_t* W, const float* b, float* Y, int M, int N, int K,
@@ -116,47 +59,12 @@ void linear_f16w(const float* X, const uint16_t* W, const float* b, float* Y, in
 
 void layernorm(const float* X, const float* gamma, const float* beta, float* Y, int rows, int cols,
                float eps) {
-  if (cols <= 0) return;
-#pragma omp parallel for schedule(static) if (worth_threads(int64_t(rows) * cols))
-  for (int r = 0; r < rows; ++r) {
-    ArrC x(X + int64_t(r) * cols, cols);
-    Arr y(Y + int64_t(r) * cols, cols);
-    // Mean and centring in double (rows with a large common offset stay exact), two passes,
-    // both vectorised.
-    const double mean = x.cast<double>().sum() / cols;
-    const double var = (x.cast<double>() - mean).square().sum() / cols;
-    const double inv = 1.0 / std::sqrt(var + double(eps));
-    y = ((x.cast<double>() - mean) * inv).cast<float>();
-    if (gamma) y *= ArrC(gamma, cols);
-    if (beta) y += ArrC(beta, cols);
-  }
+  ref_kernels().layernorm(X, gamma, beta, Y, rows, cols, eps);
 }
 
 void attention(const float* Q, int ldq, const float* K, int ldk, const float* V, int ldv, float* O,
                int ldo, int batch, int heads, int Lq, int Lk, int dh, float scale) {
-  if (batch <= 0 || heads <= 0 || Lq <= 0 || dh <= 0) return;
-  const int jobs = batch * heads;
-  // One (sequence, head) per job; Eigen's own threading stays off inside the parallel region.
-#pragma omp parallel for schedule(dynamic) if (jobs > 1 && int64_t(Lq) * Lk * dh > 4096)
-  for (int job = 0; job < jobs; ++job) {
-    const int s = job / heads, h = job % heads;
-    MapS o(O + int64_t(s) * Lq * ldo + int64_t(h) * dh, Lq, dh, StrideO(ldo));
-    if (Lk <= 0) {
-      o.setZero();
-      continue;
-    }
-    MapCS q(Q + int64_t(s) * Lq * ldq + int64_t(h) * dh, Lq, dh, StrideO(ldq));
-    MapCS k(K + int64_t(s) * Lk * ldk + int64_t(h) * dh, Lk, dh, StrideO(ldk));
-    MapCS v(V + int64_t(s) * Lk * ldv + int64_t(h) * dh, Lk, dh, StrideO(ldv));
-    Map p(scratch(size_t(Lq) * Lk), Lq, Lk);
-    p.noalias() = (q * scale) * k.transpose();
-    for (int i = 0; i < Lq; ++i) {
-      Arr row(p.data() + int64_t(i) * Lk, Lk);
-      row = (row - row.maxCoeff()).exp();
-      row *= 1.f / row.sum();
-    }
-    o.noalias() = p * v;
-  }
+  ref_kernels().attention(Q, ldq, K, ldk, V, ldv, O, ldo, batch, heads, Lq, Lk, dh, scale);
 }
 
 void add(float* x, const float* y, int64_t n) {
@@ -172,11 +80,7 @@ void add_row(float* X, const float* v, int rows, int cols) {
   }
 }
 
-void gelu(float* x, int64_t n) {
-  const int64_t chunk = 4096;
-#pragma omp parallel for schedule(static) if (worth_threads(n))
-  for (int64_t i = 0; i < n; i += chunk) gelu_row(x + i, int(std::min(chunk, n - i)));
-}
+void gelu(float* x, int64_t n) { ref_kernels().gelu(x, n); }
 
 void patch_embed(const float* img, int N, int H, int Wfull, int col0, int Wc, int pad, int p,
                  const float* Wt, const float* bias, int C, float* out) {

@@ -1,6 +1,7 @@
 #pragma once
 // The fused epilogue on Eigen packets and on scalars, shared by the detector CPU kernels
-// (gemm_epilogue.cpp, depthwise_cpu.cpp): y = prelu(post(act(y + bias) + residual)).
+// (isa/gemm_kernels.cpp, isa/depthwise_kernels.cpp), on the packets of the level
+// they are compiled for: y = prelu(post(act(y + bias) + residual)).
 #include "model/detector/gemm_epilogue.h"
 
 #include <Eigen/Core>

@@ -1,0 +1,69 @@
+#include "model/ref/cpu_isa.h"
+
+#include "model/io/array.h"
+
+#include <cctype>
+#include <cstdlib>
+
+namespace haptic::ref {
+
+std::string isa_name(CpuIsa isa) {
+  switch (isa) {
+    case CpuIsa::Avx512: return "avx512";
+    case CpuIsa::Avx2: return "avx2";
+    case CpuIsa::Baseline: break;
+  }
+  return "baseline";
+}
+
+std::vector<CpuIsa> built_isas() {
+#if HAPTIC_ISA_X86
+  return {CpuIsa::Baseline, CpuIsa::Avx2, CpuIsa::Avx512};
+#else
+  return {CpuIsa::Baseline};
+#endif
+}
+
+bool cpu_supports(CpuIsa isa) {
+  if (isa == CpuIsa::Baseline) return true;
+#if HAPTIC_ISA_X86
+  __builtin_cpu_init();
+  // The units are built with -march=x86-64-v3 / -v4; GCC's check covers the same feature sets
+  // (and the OS saving the wider registers).
+  if (isa == CpuIsa::Avx2) return __builtin_cpu_supports("x86-64-v3");
+  if (isa == CpuIsa::Avx512) return __builtin_cpu_supports("x86-64-v4");
+#endif
+  return false;
+}
+
+CpuIsa best_supported_isa() {
+  CpuIsa best = CpuIsa::Baseline;
+  for (CpuIsa i : built_isas())
+    if (cpu_supports(i) && int(i) > int(best)) best = i;
+  return best;
+}
+
+CpuIsa choose_isa(const char* forced, CpuIsa best) {
+  if (!forced) return best;
+  std::string v = forced;
+  for (char& c : v) c = char(std::tolower(static_cast<unsigned char>(c)));
+  const std::vector<CpuIsa> built = built_isas();
+  for (CpuIsa i : built) {
+    if (isa_name(i) != v) continue;
+    if (int(i) > int(best))
+      throw InputError("HAPTIC_CPU_ISA='" + std::string(forced) + "': this CPU runs at most " +
+                       isa_name(best));
+    return i;
+  }
+  std::string names;
+  for (CpuIsa i : built) names += (names.empty() ? "" : ", ") + isa_name(i);
+  throw InputError("HAPTIC_CPU_ISA='" + std::string(forced) + "': expected one of " + names);
+}
+
+CpuIsa cpu_isa() {
+  // A function-local static: thread-safe, and an invalid HAPTIC_CPU_ISA throws at every use.
+  static const CpuIsa chosen = choose_isa(std::getenv("HAPTIC_CPU_ISA"), best_supported_isa());
+  return chosen;
+}
+
+}  // namespace haptic::ref

@@ -1,0 +1,34 @@
+#pragma once
+// Which instruction set the CPU path's hot kernels run on. The package is built for the
+// architecture's baseline (x86-64: SSE2), so the kernels that carry the CPU path (model/ref/isa,
+// model/detector/isa) are compiled once per level, each unit with its own flags, and one is
+// picked at run time for the machine (OpenBLAS does the same for its own kernels).
+// HAPTIC_CPU_ISA=avx512|avx2|baseline forces a level (the tests run the kernels on every level
+// the CPU has; a level the CPU lacks is an error, never a crash).
+#include <string>
+#include <vector>
+
+namespace haptic::ref {
+
+enum class CpuIsa {
+  Baseline,  // the architecture's baseline (x86-64: SSE2, 4-float packets)
+  Avx2,      // x86-64-v3: AVX2 + FMA, 8-float packets
+  Avx512,    // x86-64-v4: AVX-512 F/BW/CD/DQ/VL, 16-float packets
+};
+
+std::string isa_name(CpuIsa isa);  // "baseline", "avx2", "avx512"
+
+// The levels compiled into this build (x86-64: all three; elsewhere baseline only).
+std::vector<CpuIsa> built_isas();
+// The best built level this CPU runs.
+CpuIsa best_supported_isa();
+bool cpu_supports(CpuIsa isa);
+
+// The choice rule on its own: `forced` is HAPTIC_CPU_ISA's value (null when unset), `best` the
+// best level the CPU runs. Throws InputError for an unknown name or a level above `best`.
+CpuIsa choose_isa(const char* forced, CpuIsa best);
+
+// The level in use, chosen once on first use (HAPTIC_CPU_ISA or the best supported).
+CpuIsa cpu_isa();
+
+}  // namespace haptic::ref
