@@ -1,0 +1,51 @@
+#!/usr/bin/env bash
+# The portable build (HAPTIC_NATIVE=OFF: what the package and CI build; the CPU kernels pick
+# their instruction set at run time) against a native one (-march=native everywhere), on the
+# same CPU end-to-end bench, run alternately so both see the same machine load.
+#   tools/bench_portable.sh [rounds]     env: MODEL=small|released (default small), KEEP=1
+# Prints frames/s per round and variant, the medians and portable / native.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+rounds=${1:-3}
+model=${MODEL:-small}
+launcher=()
+command -v ccache >/dev/null && launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+for v in portable native; do
+  opt=OFF
+  [[ $v == native ]] && opt=ON
+  cmake -S . -B "build-bench-$v" -G Ninja -DCMAKE_BUILD_TYPE=Release -DHAPTIC_NATIVE=$opt \
+        -DHAPTIC_BUILD_HOST=OFF -DHAPTIC_BUILD_TESTS=OFF "${launcher[@]}" >/dev/null
+  cmake --build "build-bench-$v" --target haptic_bench -j"$(nproc)" >/dev/null
+done
+args=(--skip-kernels --skip-vulkan-e2e --skip-torch --skip-detector --model "$model"
+      --linearity-windows 0 --e2e-windows "${E2E_WINDOWS:-2}")
+out=$(mktemp -d)
+trap 'rm -rf "$out"' EXIT
+echo "cpu: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2- | sed 's/^ //'), $(nproc) cores;" \
+     "load average before: $(cut -d' ' -f1-3 /proc/loadavg)"
+for r in $(seq "$rounds"); do
+  for v in portable native; do
+    "build-bench-$v/bench/haptic_bench" "${args[@]}" --json "$out/$v.$r.json" >"$out/$v.$r.txt"
+    echo "round $r $v: $(grep -m1 ' on cpu' "$out/$v.$r.txt" | sed 's/^cpu on //')"
+  done
+done
+echo "load average after: $(cut -d' ' -f1-3 /proc/loadavg)"
+python3 - "$out" "$rounds" <<'PY'
+import json, statistics, sys
+out, rounds = sys.argv[1], int(sys.argv[2])
+fps = {}  # (variant, frames) -> [fps per round]
+for v in ("portable", "native"):
+    for r in range(1, rounds + 1):
+        for line in open(f"{out}/{v}.{r}.json"):
+            j = json.loads(line)
+            if j.get("kind") == "e2e" and j.get("backend") == "cpu":
+                fps.setdefault((v, j["frames"]), []).append(j["fps"])
+for frames in sorted({f for _, f in fps}):
+    p, n = fps.get(("portable", frames), []), fps.get(("native", frames), [])
+    if not p or not n:
+        continue
+    mp, mn = statistics.median(p), statistics.median(n)
+    print(f"cpu e2e {frames:4d} frames: portable {' '.join(f'{x:.3f}' for x in p)}  "
+          f"native {' '.join(f'{x:.3f}' for x in n)} frames/s; medians {mp:.3f} / {mn:.3f} "
+          f"= {mp / mn:.3f}")
+PY
