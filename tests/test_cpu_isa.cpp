@@ -5,9 +5,9 @@
 // CPU has AVX-512, and are never chosen where it does not.
 //
 // Tolerances: a float32 sum of K products differs from the exact one by at most about
-// K·eps·Σ|xᵢwᵢ| (any order, FMA or not); the tests allow that with eps = 2^-23 and, for the
-// transcendental functions, Eigen's few-ulp erf / exp (4 ulp relative, plus 1e-7 absolute near
-// zero where GELU's relative error is unbounded).
+// K·eps·Σ|xᵢwᵢ| (any order, FMA or not); the tests allow twice that with eps = 2^-23 and, for
+// the transcendental functions, Eigen's few-ulp erf / exp: GELU's 0.5·x·(1 + erf) inherits
+// erf's absolute error times |x| (large where 1 + erf cancels), plus 1e-7 absolute near zero.
 #include "model/detector/isa/detector_kernels.h"
 #include "model/ref/cpu_isa.h"
 #include "model/ref/isa/ref_kernels.h"
@@ -104,8 +104,10 @@ TEST(CpuIsa, RefKernelsOnEveryLevel) {
     std::vector<float> g = y;
     k.bias_act_residual(g.data(), b.data(), M, N, ref::Act::Gelu, r.data());
     for (size_t i = 0; i < g.size(); ++i) {
-      const double want = gelu_exact(double(y[i]) + b[i % N]) + r[i];
-      ASSERT_NEAR(g[i], want, 8 * kEps * (std::abs(want) + 2 * std::abs(r[i])) + 1e-7) << i;
+      const double in = double(y[i]) + b[i % N], want = gelu_exact(in) + r[i];
+      // erf to 4 ulp of a value below 1 (≤ 2·eps) costs 0.5·|x|·2·eps, allowed 4x;
+      // the rest is a few roundings of the result and the residual.
+      ASSERT_NEAR(g[i], want, 8 * kEps * (std::abs(want) + 2 * std::abs(r[i])) + 4 * kEps * std::abs(in) + 1e-7) << i;
     }
     // LayerNorm: mean and variance in double, so within a few float roundings of exact.
     const auto gamma = test::random_floats(K, 5), beta = test::random_floats(K, 6);

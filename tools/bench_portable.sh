@@ -2,7 +2,9 @@
 # The portable build (HAPTIC_NATIVE=OFF: what the package and CI build; the CPU kernels pick
 # their instruction set at run time) against a native one (-march=native everywhere), on the
 # same CPU end-to-end bench, run alternately so both see the same machine load.
-#   tools/bench_portable.sh [rounds]     env: MODEL=small|released (default small), KEEP=1
+#   tools/bench_portable.sh [rounds]     env: MODEL=small|released (default small),
+#   PORTABLE_BUILD=dir / NATIVE_BUILD=dir: existing build folders of that kind to use instead
+#   of build-bench-portable / build-bench-native (haptic_bench is brought up to date there).
 # Prints frames/s per round and variant, the medians and portable / native.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -10,12 +12,19 @@ rounds=${1:-3}
 model=${MODEL:-small}
 launcher=()
 command -v ccache >/dev/null && launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+declare -A dir=([portable]=${PORTABLE_BUILD:-build-bench-portable} [native]=${NATIVE_BUILD:-build-bench-native})
 for v in portable native; do
   opt=OFF
   [[ $v == native ]] && opt=ON
-  cmake -S . -B "build-bench-$v" -G Ninja -DCMAKE_BUILD_TYPE=Release -DHAPTIC_NATIVE=$opt \
-        -DHAPTIC_BUILD_HOST=OFF -DHAPTIC_BUILD_TESTS=OFF "${launcher[@]}" >/dev/null
-  cmake --build "build-bench-$v" --target haptic_bench -j"$(nproc)" >/dev/null
+  if [[ ! -f "${dir[$v]}/CMakeCache.txt" ]]; then
+    cmake -S . -B "${dir[$v]}" -G Ninja -DCMAKE_BUILD_TYPE=Release -DHAPTIC_NATIVE=$opt \
+          -DHAPTIC_BUILD_HOST=OFF -DHAPTIC_BUILD_TESTS=OFF "${launcher[@]}" >/dev/null
+  fi
+  if ! grep -q "^HAPTIC_NATIVE:BOOL=$opt\$" "${dir[$v]}/CMakeCache.txt"; then
+    echo "${dir[$v]} is not a HAPTIC_NATIVE=$opt build" >&2
+    exit 1
+  fi
+  cmake --build "${dir[$v]}" --target haptic_bench -j"$(nproc)" >/dev/null
 done
 args=(--skip-kernels --skip-vulkan-e2e --skip-torch --skip-detector --model "$model"
       --linearity-windows 0 --e2e-windows "${E2E_WINDOWS:-2}")
@@ -25,7 +34,7 @@ echo "cpu: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2- | sed 's/^ //'),
      "load average before: $(cut -d' ' -f1-3 /proc/loadavg)"
 for r in $(seq "$rounds"); do
   for v in portable native; do
-    "build-bench-$v/bench/haptic_bench" "${args[@]}" --json "$out/$v.$r.json" >"$out/$v.$r.txt"
+    nice "${dir[$v]}/bench/haptic_bench" "${args[@]}" --json "$out/$v.$r.json" >"$out/$v.$r.txt"
     echo "round $r $v: $(grep -m1 ' on cpu' "$out/$v.$r.txt" | sed 's/^cpu on //')"
   done
 done

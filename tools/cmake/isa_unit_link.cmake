@@ -18,12 +18,9 @@ run("${OBJCOPY}" --wildcard "--keep-global-symbol=haptic_isa_*" "${OUT}.r" "${OU
 file(REMOVE "${OUT}.r")
 run("${NM}" -g --defined-only "${OUT}.tmp")
 string(REGEX MATCHALL "[^\n]+" globals "${run_out}")
-# Code (nm's T, W, i) other than the entry points must not be left global. objcopy leaves
-# GNU-unique data global (u: the static locals of inline functions, e.g. Eigen's cache sizes):
-# data, shared with the other levels' copies, which compute the same values.
 foreach(line IN LISTS globals)
-  if(line MATCHES " [TWi] " AND NOT line MATCHES " haptic_isa_[A-Za-z0-9_]+$")
-    message(FATAL_ERROR "isa unit ${OUT}: global code other than an entry point: ${line}")
+  if(NOT line MATCHES " haptic_isa_[A-Za-z0-9_]+$")
+    message(FATAL_ERROR "isa unit ${OUT}: a global definition other than an entry point: ${line}")
   endif()
 endforeach()
 run("${READELF}" -SW "${OUT}.tmp")

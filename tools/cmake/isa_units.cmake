@@ -36,7 +36,9 @@ function(haptic_isa_units target name)
     add_library(${lib} OBJECT ${U_SOURCES})
     target_link_libraries(${lib} PRIVATE ${U_DEPS})
     target_include_directories(${lib} PRIVATE "${CMAKE_SOURCE_DIR}")
-    target_compile_options(${lib} PRIVATE ${HAPTIC_ISA_FLAGS_${isa}})
+    # GCC marks the static locals of inline functions (Eigen's cache sizes, ...) STB_GNU_UNIQUE,
+    # which objcopy cannot make local; plain weak symbols it can.
+    target_compile_options(${lib} PRIVATE ${HAPTIC_ISA_FLAGS_${isa}} $<$<CXX_COMPILER_ID:GNU>:-fno-gnu-unique>)
     target_compile_definitions(${lib} PRIVATE HAPTIC_ISA=${isa} HAPTIC_ISA_ENUM=${HAPTIC_ISA_ENUM_${isa}}
                                HAPTIC_ISA_X86=${HAPTIC_ISA_X86})
     set(out "${CMAKE_CURRENT_BINARY_DIR}/${lib}.o")
