@@ -34,8 +34,11 @@ echo "cpu: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2- | sed 's/^ //'),
      "load average before: $(cut -d' ' -f1-3 /proc/loadavg)"
 for r in $(seq "$rounds"); do
   for v in portable native; do
-    nice "${dir[$v]}/bench/haptic_bench" "${args[@]}" --json "$out/$v.$r.json" >"$out/$v.$r.txt"
-    echo "round $r $v: $(grep -m1 ' on cpu' "$out/$v.$r.txt" | sed 's/^cpu on //')"
+    # The whole run's CPU seconds too (user + sys): on a shared machine they vary much less
+    # than the wall time (same work; other people's load mostly shows as waiting).
+    TIMEFORMAT="%U %S"
+    { time nice "${dir[$v]}/bench/haptic_bench" "${args[@]}" --json "$out/$v.$r.json" >"$out/$v.$r.txt" ; } 2>"$out/$v.$r.time"
+    echo "round $r $v: $(grep -m1 ' on cpu' "$out/$v.$r.txt" | sed 's/^cpu on //'), cpu $(cat "$out/$v.$r.time") s"
   done
 done
 echo "load average after: $(cut -d' ' -f1-3 /proc/loadavg)"
@@ -57,4 +60,9 @@ for frames in sorted({f for _, f in fps}):
     print(f"cpu e2e {frames:4d} frames: portable {' '.join(f'{x:.3f}' for x in p)}  "
           f"native {' '.join(f'{x:.3f}' for x in n)} frames/s; medians {mp:.3f} / {mn:.3f} "
           f"= {mp / mn:.3f}")
+cpu = {v: [sum(map(float, open(f"{out}/{v}.{r}.time").read().split()[-2:])) for r in range(1, rounds + 1)]
+       for v in ("portable", "native")}
+mp, mn = statistics.median(cpu["portable"]), statistics.median(cpu["native"])
+print(f"whole run, CPU seconds (user + sys): portable {' '.join(f'{x:.1f}' for x in cpu['portable'])}  "
+      f"native {' '.join(f'{x:.1f}' for x in cpu['native'])}; medians {mp:.1f} / {mn:.1f} = {mp / mn:.3f}")
 PY

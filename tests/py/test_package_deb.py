@@ -31,6 +31,11 @@ def owner_package(path):
     return None
 
 
+def package_depends(pkg):
+    r = run(["dpkg-query", "-W", "-f=${Depends}", pkg])
+    return r.stdout if r.returncode == 0 else ""
+
+
 def main():
     build = os.environ.get("HAPTIC_BUILD")
     cpack = os.environ.get("HAPTIC_CPACK", "cpack")
@@ -56,6 +61,7 @@ def main():
         check(fields.get("Package") == "haptic-vk", "Package: haptic-vk")
         depends = [d.strip().split()[0] for d in re.split(r"[,|]", fields.get("Depends", "")) if d.strip()]
         check(depends, f"Depends is not empty ({fields.get('Depends')})")
+        check("libvulkan1" in depends, "Depends names the Vulkan loader (opened at run time)")
         contents = run(["dpkg-deb", "-c", deb]).stdout
         check("./usr/bin/haptic" in contents, "the package holds /usr/bin/haptic")
         check("./usr/share/doc/haptic-vk/README.md" in contents, "and /usr/share/doc/haptic-vk/README.md")
@@ -66,15 +72,24 @@ def main():
         run(["dpkg-deb", "-x", deb, root])
         exe = os.path.join(root, "usr", "bin", "haptic")
         needed = re.findall(r"\(NEEDED\)\s+Shared library: \[(\S+)\]", run(["readelf", "-dW", exe]).stdout)
-        where = dict(re.findall(r"^\s*(\S+) => (/\S+)", run(["ldd", exe]).stdout, re.M))
+        lddout = run(["ldd", exe]).stdout
+        where = dict(re.findall(r"^\s*(\S+) => (/\S+)", lddout, re.M))
+        # the dynamic loader is listed by its path alone
+        where.update({os.path.basename(p): p for p in re.findall(r"^\s*(/\S+) \(0x", lddout, re.M)})
         libs = [where[n] for n in needed if n in where]
         check(len(libs) == len(needed) and len(libs) > 5,
               f"the program's {len(needed)} linked libraries are found ({len(libs)})")
         missing = set()
         for lib in libs:
             pkg = owner_package(lib)
-            if pkg and pkg.split(":")[0] not in depends:
-                missing.add(f"{pkg} ({os.path.basename(lib)})")
+            if not pkg or pkg.split(":")[0] in depends:
+                continue
+            # A library behind Debian's alternatives (libopenblas.so.0: the file is
+            # libopenblas0-pthread's) is depended on through the package that names them all.
+            if any(re.search(r"(^|[ ,|])" + re.escape(pkg.split(":")[0]) + r"([ ,|(]|$)", package_depends(d))
+                   for d in depends):
+                continue
+            missing.add(f"{pkg} ({os.path.basename(lib)})")
         check(not missing, f"every linked library's package is in Depends (missing: {sorted(missing)})")
     finally:
         shutil.rmtree(tmp, ignore_errors=True)

@@ -43,15 +43,31 @@ else:
   install(TARGETS haptic_vk_py LIBRARY DESTINATION "${HAPTIC_INSTALL_PYTHONDIR}" COMPONENT haptic)
 endif()
 
-# The C++ API: libhaptic_vk.so, include/haptic_vk/api.h, lib/cmake/haptic_vk/.
 if(TARGET haptic_api)
+  get_target_property(HAPTIC_API_TYPE haptic_api TYPE)
+endif()
+if(TARGET haptic_vk_py AND HAPTIC_API_TYPE STREQUAL "SHARED_LIBRARY")
+  # The installed module finds the installed libhaptic_vk.so wherever the prefix is.
+  file(RELATIVE_PATH rel "/${HAPTIC_INSTALL_PYTHONDIR}" "/${CMAKE_INSTALL_LIBDIR}")
+  set_target_properties(haptic_vk_py PROPERTIES INSTALL_RPATH "$ORIGIN/${rel}")
+endif()
+
+# The C++ API: libhaptic_vk.so, include/haptic_vk/api.h, lib/cmake/haptic_vk/. Only the shared
+# build (HAPTIC_API_SHARED): the static one would need every internal library installed too.
+if(HAPTIC_API_TYPE STREQUAL "STATIC_LIBRARY")
+  message(STATUS "install: the C++ API is installed with -DHAPTIC_API_SHARED=ON only")
+elseif(HAPTIC_API_TYPE STREQUAL "SHARED_LIBRARY")
+  # libhaptic_vk.so.0 (the ABI of api.h), target haptic_vk::haptic for the users.
+  set_target_properties(haptic_api PROPERTIES VERSION "${PROJECT_VERSION}" SOVERSION "${PROJECT_VERSION_MAJOR}"
+                        EXPORT_NAME haptic
+                        # absolute: install() resolves a relative one from this folder
+                        PUBLIC_HEADER "${CMAKE_SOURCE_DIR}/host/api/haptic_vk/api.h")
   install(TARGETS haptic_api EXPORT haptic_vkTargets COMPONENT haptic
           LIBRARY DESTINATION "${CMAKE_INSTALL_LIBDIR}"
           ARCHIVE DESTINATION "${CMAKE_INSTALL_LIBDIR}"
           RUNTIME DESTINATION "${CMAKE_INSTALL_BINDIR}"
+          PUBLIC_HEADER DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}/haptic_vk"  # api.h
           INCLUDES DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}")
-  install(FILES "${CMAKE_SOURCE_DIR}/host/api/haptic_vk/api.h"
-          DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}/haptic_vk" COMPONENT haptic)
   install(EXPORT haptic_vkTargets NAMESPACE haptic_vk:: FILE haptic_vkTargets.cmake
           DESTINATION "${HAPTIC_INSTALL_CMAKEDIR}" COMPONENT haptic)
   configure_package_config_file("${CMAKE_SOURCE_DIR}/tools/cmake/haptic_vkConfig.cmake.in"

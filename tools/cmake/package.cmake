@@ -1,7 +1,8 @@
 # `cpack -G DEB` (in the build folder): one Debian package, haptic-vk, of what install.cmake
 # installs, for /usr. Its Depends are the Debian packages of the shared libraries the
-# program and the libraries link (dpkg-shlibdeps, from dpkg-dev), plus the interpreter for the
-# Python module, which dpkg-shlibdeps cannot see (extension modules do not link libpython).
+# program and the libraries link (dpkg-shlibdeps, from dpkg-dev), plus what dpkg-shlibdeps cannot
+# see: the Vulkan loader, and the interpreter for the Python module (extension modules do not
+# link libpython).
 set(CPACK_PACKAGE_NAME "haptic-vk")
 set(CPACK_PACKAGE_VENDOR "haptic-vk")
 set(CPACK_PACKAGE_CONTACT "haptic-vk developers <dev@haptic-vk>")
@@ -18,6 +19,8 @@ set(CPACK_STRIP_FILES ON)
 set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
 set(CPACK_DEBIAN_PACKAGE_SECTION "science")
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
+# The Vulkan loader is opened at run time (volk), so no NEEDED entry names it.
+set(HAPTIC_DEB_DEPENDS "libvulkan1")
 # A Vulkan driver for the GPU path (Mesa's covers AMD, Intel and lavapipe); the CPU path runs
 # without one.
 set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "mesa-vulkan-drivers")
@@ -27,6 +30,7 @@ if(TARGET haptic_vk_py)
                   OUTPUT_VARIABLE py OUTPUT_STRIP_TRAILING_WHITESPACE)
   string(REGEX MATCH "^([0-9]+)\\.([0-9]+)$" _ "${py}")
   math(EXPR next "${CMAKE_MATCH_2} + 1")
-  set(CPACK_DEBIAN_PACKAGE_DEPENDS "python3 (>= ${py}), python3 (<< ${CMAKE_MATCH_1}.${next}), python3-numpy")
+  string(APPEND HAPTIC_DEB_DEPENDS ", python3 (>= ${py}), python3 (<< ${CMAKE_MATCH_1}.${next}), python3-numpy")
 endif()
+set(CPACK_DEBIAN_PACKAGE_DEPENDS "${HAPTIC_DEB_DEPENDS}")
 include(CPack)
