@@ -1,6 +1,7 @@
 #include "bench/lib/bench.h"
 
 #include "model/ref/gemm.h"
+#include "model/ref/isa/ref_kernels.h"
 
 #include <Eigen/Core>
 #include <omp.h>
@@ -54,39 +55,8 @@ WallCpu median_wall_cpu(const std::function<void()>& f, int repeats) {
   return {wall[wall.size() / 2], cpu[cpu.size() / 2]};
 }
 
-// The widest FMA packet this build targets, through Eigen's packet layer (which the CPU path's
-// GEMM runs on): one loop serves AVX-512, AVX2+FMA and scalar builds.
-using Packet = Eigen::internal::packet_traits<float>::type;
-constexpr int kLanes = Eigen::internal::unpacket_traits<Packet>::size;
-
-double cpu_fma_peak_gflops() {
-  // Independent FMA chains per thread, enough to cover the FMA latency on two pipes.
-  constexpr int kChains = 12;
-  const long iters = 160'000'000;  // ~0.1 s per thread at full speed
-  double best = 0;
-  for (int rep = 0; rep < 5; ++rep) {  // best of five: the machine may be shared
-    const auto t0 = std::chrono::steady_clock::now();
-    int threads = 1;
-    float sink = 0;
-#pragma omp parallel reduction(+ : sink)
-    {
-#pragma omp single
-      threads = omp_get_num_threads();
-      namespace ei = Eigen::internal;
-      Packet acc[kChains];
-      for (int i = 0; i < kChains; ++i) acc[i] = ei::pset1<Packet>(float(i) * 1e-3f);
-      const Packet a = ei::pset1<Packet>(0.999999f), b = ei::pset1<Packet>(1e-7f);
-      for (long k = 0; k < iters / 16; ++k)
-        for (int i = 0; i < kChains; ++i) acc[i] = ei::pmadd(acc[i], a, b);
-      for (int i = 1; i < kChains; ++i) acc[0] = ei::padd(acc[0], acc[i]);
-      sink += ei::pfirst(acc[0]);
-    }
-    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    if (sink == 12345.f) std::printf(" ");  // keeps the loop observable
-    best = std::max(best, double(threads) * (iters / 16) * kChains * kLanes * 2 / s * 1e-9);
-  }
-  return best;
-}
+// On the packets of the CPU kernels' level in use (model/ref/cpu_isa.h), as the CPU path runs.
+double cpu_fma_peak_gflops() { return ref::ref_kernels().fma_peak_gflops(); }
 
 std::string cpu_device_name() { return "cpu (" + ref::gemm_description() + ")"; }
 
