@@ -69,7 +69,7 @@ def main():
         pydir = cache.get("HAPTIC_INSTALL_PYTHONDIR")
         if pydir:
             site = os.path.join(prefix, pydir)
-            python = cache.get("Python3_EXECUTABLE") or sys.executable
+            python = cache.get("Python3_EXECUTABLE") or cache.get("_Python3_EXECUTABLE") or sys.executable
             r = run([python, "-c", "import haptic_vk; print(haptic_vk.__file__)"], cwd=work,
                     env=clean_env({"PYTHONPATH": site}))
             check(r.returncode == 0, f"import haptic_vk from {pydir} ({r.stderr.strip()[-400:]})")
