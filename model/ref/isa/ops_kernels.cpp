@@ -128,7 +128,7 @@ void gelu(float* x, int64_t n) {
 
 // Constant-initialised: the unit must run no code before it is chosen.
 constexpr RefKernels kKernels{CpuIsa::HAPTIC_ISA_ENUM, gemm_nt, bias_act_residual, seed_residual,
-                              add_bias_gelu, layernorm, attention, gelu, isa::fma_peak_gflops};
+                              add_bias_gelu, layernorm, attention, gelu};
 
 }  // namespace
 }  // namespace haptic::ref

@@ -28,14 +28,7 @@ struct RefKernels {
   void (*attention)(const float* Q, int ldq, const float* K, int ldk, const float* V, int ldv,
                     float* O, int ldo, int batch, int heads, int Lq, int Lk, int dh, float scale);
   void (*gelu)(float* x, int64_t n);
-  // The CPU's float32 FMA peak on this level's packets, GFLOP/s over omp_get_max_threads()
-  // threads (the bench's yardstick; ~0.5 s).
-  double (*fma_peak_gflops)();
 };
-
-namespace isa {
-double fma_peak_gflops();  // isa/fma_peak.cpp of the same level
-}  // namespace isa
 
 // The table of the level in use (cpu_isa()).
 const RefKernels& ref_kernels();
