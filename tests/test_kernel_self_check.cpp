@@ -62,6 +62,7 @@ TEST_F(SelfCheckTest, EveryFamilyPassesAsTheDeviceComes) {
             info.coop_matmul_f16 ? "matmul_coop" : cpu() ? "matmul_lanes_f16w" : "matmul_tiled_f16w");
   EXPECT_EQ(family(s, "attention").used, cpu() ? "attention_rows" : "attention_generic");
   EXPECT_EQ(family(s, "conv").used, cpu() ? "conv_lanes" : "conv_tiled");
+  EXPECT_EQ(family(s, "layernorm").used, cpu() ? "layernorm_rows" : "layernorm");
   EXPECT_EQ(ops::matmul_family(info, ops::MatmulKernel::Auto, false),
             cpu() ? ops::MatmulKernel::Lanes : ops::MatmulKernel::Tiled);
 }
@@ -155,6 +156,29 @@ TEST_F(SelfCheckTest, ForcedAttentionMismatchFallsBackAndStillMatches) {
   EXPECT_LE(max_abs_diff(h.download(a.o, want.size()), want), tol);
 }
 
+TEST_F(SelfCheckTest, ForcedLayerNormMismatchFallsBackAndStillMatches) {
+  if (!cpu()) GTEST_SKIP() << "layernorm has one variant on GPUs (its failure is NoVariantLeft's case)";
+  testing::internal::CaptureStderr();
+  const ops::SelfCheck s = ops::run_self_check(h.dev, {"layernorm_rows"});
+  const std::string err = testing::internal::GetCapturedStderr();
+  EXPECT_EQ(lines(err), 1u);
+  EXPECT_NE(err.find("using layernorm"), std::string::npos) << err;
+  EXPECT_EQ(family(s, "layernorm").used, "layernorm");
+  // Through the fallback: normalised values are O(3), mean and variance sums of `cols` terms
+  // (the bound test_ops_vk states for both kernels).
+  const int rows = 5, cols = 1280;
+  auto x = random_floats(size_t(rows) * cols, 921, -3.f, 5.f), g = random_floats(cols, 922),
+       b = random_floats(cols, 923);
+  std::vector<float> want(x.size());
+  ref::layernorm(x.data(), g.data(), b.data(), want.data(), rows, cols, 1e-6f);
+  auto sx = h.upload(x), sg = h.upload(g), sb = h.upload(b), sy = h.zeros(x.size());
+  h.rec.begin();
+  ops::layernorm(h.gpu, sx, sg, sb, sy, rows, cols, 1e-6f);
+  h.rec.submit();
+  const double tol = 2 * std::sqrt(double(cols)) * kU * 4.0 + 8 * kU * max_abs(want);
+  EXPECT_LE(max_abs_diff(h.download(sy, want.size()), want), tol);
+}
+
 TEST_F(SelfCheckTest, F16WeightsFallBackToGenericWithOneLine) {
   const std::string first = cpu() ? "matmul_lanes_f16w" : "matmul_tiled_f16w";
   std::set<std::string> bad = {first};
@@ -171,7 +195,7 @@ TEST_F(SelfCheckTest, F16WeightsFallBackToGenericWithOneLine) {
 
 TEST_F(SelfCheckTest, NoVariantLeftStopsTheSetUp) {
   try {
-    ops::run_self_check(h.dev, {"layernorm"});
+    ops::run_self_check(h.dev, {"layernorm_rows", "layernorm"});
     FAIL() << "a family with no agreeing kernel must stop the set-up";
   } catch (const std::runtime_error& e) {
     const std::string m = e.what();

@@ -30,6 +30,7 @@ struct Choice {
   std::optional<MatmulKernel> f32, f16;
   std::optional<bool> rows;
   std::optional<ConvKernel> conv;
+  std::optional<bool> ln_rows;
 };
 
 std::mutex g_mu;                              // guards the two maps (held briefly)
@@ -239,6 +240,7 @@ struct Variant {
   std::optional<MatmulKernel> mm;
   std::optional<bool> rows;
   std::optional<ConvKernel> conv;
+  std::optional<bool> ln_rows;
 };
 
 std::set<std::string> forced_from_env() {
@@ -268,24 +270,26 @@ SelfCheck run_locked(Device& d, const std::set<std::string>& force_fail) {
   };
   std::vector<Family> fams;
   fams.push_back({"matmul f32",
-                  {cpu ? Variant{"matmul_lanes", MK::Lanes, {}} : Variant{"matmul_tiled", MK::Tiled, {}},
-                   Variant{"matmul_generic", MK::Generic, {}}},
+                  {cpu ? Variant{.name = "matmul_lanes", .mm = MK::Lanes} : Variant{.name = "matmul_tiled", .mm = MK::Tiled},
+                   Variant{.name = "matmul_generic", .mm = MK::Generic}},
                   [](Bench& b, const Variant&, bool c) { return check_matmul(b, false, false, c); }});
   std::vector<Variant> f16;
-  if (info.coop_matmul_f16) f16.push_back({"matmul_coop", MK::Coop, {}});
-  f16.push_back(cpu ? Variant{"matmul_lanes_f16w", MK::Lanes, {}} : Variant{"matmul_tiled_f16w", MK::Tiled, {}});
-  f16.push_back({"matmul_generic_f16w", MK::Generic, {}});
+  if (info.coop_matmul_f16) f16.push_back({.name = "matmul_coop", .mm = MK::Coop});
+  f16.push_back(cpu ? Variant{.name = "matmul_lanes_f16w", .mm = MK::Lanes} : Variant{.name = "matmul_tiled_f16w", .mm = MK::Tiled});
+  f16.push_back({.name = "matmul_generic_f16w", .mm = MK::Generic});
   fams.push_back({"matmul f16w", f16, [](Bench& b, const Variant& v, bool c) {
                     return check_matmul(b, true, v.mm == MK::Coop, c);
                   }});
   std::vector<Variant> at;
-  if (cpu) at.push_back({"attention_rows", {}, true});
-  at.push_back({"attention_generic", {}, false});
+  if (cpu) at.push_back({.name = "attention_rows", .rows = true});
+  at.push_back({.name = "attention_generic", .rows = false});
   fams.push_back({"attention", at, [](Bench& b, const Variant&, bool c) { return check_attention(b, c); }});
-  fams.push_back({"layernorm", {{"layernorm", {}, {}, {}}},
-                  [](Bench& b, const Variant&, bool c) { return check_layernorm(b, c); }});
+  std::vector<Variant> ln;
+  if (cpu) ln.push_back({.name = "layernorm_rows", .ln_rows = true});
+  ln.push_back({.name = "layernorm", .ln_rows = false});
+  fams.push_back({"layernorm", ln, [](Bench& b, const Variant&, bool c) { return check_layernorm(b, c); }});
   // The detector's: each of the two shapes serves the other device kind too, only slower.
-  const Variant lanes{"conv_lanes", {}, {}, ConvKernel::Lanes}, tiled{"conv_tiled", {}, {}, ConvKernel::Tiled};
+  const Variant lanes{.name = "conv_lanes", .conv = ConvKernel::Lanes}, tiled{.name = "conv_tiled", .conv = ConvKernel::Tiled};
   fams.push_back({"conv", cpu ? std::vector<Variant>{lanes, tiled} : std::vector<Variant>{tiled, lanes},
                   [](Bench& b, const Variant&, bool c) { return check_conv(b, c); }});
 
@@ -302,6 +306,7 @@ SelfCheck run_locked(Device& d, const std::set<std::string>& force_fail) {
       if (v.mm) (std::string(f.name) == "matmul f16w" ? trial.f16 : trial.f32) = v.mm;
       if (v.rows) trial.rows = v.rows;
       if (v.conv) trial.conv = v.conv;
+      if (v.ln_rows) trial.ln_rows = v.ln_rows;
       set_choice(info, trial);
       VariantCheck vc;
       vc.variant = v.name;
@@ -373,6 +378,11 @@ MatmulKernel checked_matmul(const hvk::DeviceInfo& d, bool w_f16, MatmulKernel p
 bool checked_attention_rows(const hvk::DeviceInfo& d, bool preferred) {
   const Choice c = choice_of(d);
   return c.rows ? *c.rows : preferred;
+}
+
+bool checked_layernorm_rows(const hvk::DeviceInfo& d, bool preferred) {
+  const Choice c = choice_of(d);
+  return c.ln_rows ? *c.ln_rows : preferred;
 }
 
 ConvKernel checked_conv(const hvk::DeviceInfo& d, ConvKernel preferred) {

@@ -12,7 +12,7 @@
 //   matmul f16w:  coop (matrix units), then lanes or tiled, then generic (fp16 weights;
 //                 names matmul_coop, matmul_lanes_f16w, ...)
 //   attention:    rows (CPU devices), then generic
-//   layernorm:    layernorm
+//   layernorm:    rows (CPU devices), then layernorm (the generic one)
 //   conv:         lanes (CPU devices) or tiled (GPUs), then the other (the detector's conv2d
 //                 and depthwise)
 // HAPTIC_SELF_CHECK_FORCE_FAIL=<variant>[,<variant>...] (e.g. matmul_lanes) corrupts those
@@ -66,6 +66,7 @@ void forget_self_checks();
 // What Auto resolves to on a device: the self-check's choice where it ran, else `preferred`.
 MatmulKernel checked_matmul(const hvk::DeviceInfo& d, bool w_f16, MatmulKernel preferred);
 bool checked_attention_rows(const hvk::DeviceInfo& d, bool preferred);
+bool checked_layernorm_rows(const hvk::DeviceInfo& d, bool preferred);
 ConvKernel checked_conv(const hvk::DeviceInfo& d, ConvKernel preferred);
 
 // "matmul f32: matmul_lanes (pass, error 0.02 of tolerance)"

@@ -1,5 +1,7 @@
 #include "model/ops/ops.h"
 
+#include "model/ops/kernel_self_check.h"
+
 #include <cstdlib>
 #include <initializer_list>
 #include <string>
@@ -28,7 +30,9 @@ void layernorm(Gpu& g, const Slice& x, const Slice& gamma, const Slice& beta, co
   const bool fits = cols % 4 == 0 && push.ldx % 4 == 0 && push.ldy % 4 == 0 && x_off % 4 == 0 &&
                     y_off % 4 == 0 && nv <= kVec4PerLane && g.ctx.info().subgroup_size >= kLanes;
   const char* force = std::getenv("HAPTIC_LAYERNORM_KERNEL");
-  const bool by_rows = force ? std::string(force) == "rows" : g.ctx.info().type == "cpu";
+  // Unforced: what the device's self-check let through, where it ran.
+  const bool by_rows = force ? std::string(force) == "rows"
+                             : checked_layernorm_rows(g.ctx.info(), g.ctx.info().type == "cpu");
   if (by_rows && fits) {
     // 8 lanes: one AVX2 vector, and the workgroup is one subgroup wherever it is 8 or more.
     const hvk::Pipeline& p =

@@ -51,7 +51,7 @@ check(len(lines) == 1, f"exactly one line says so: {lines}")
 check(lines and bad in lines[0] and "using matmul_generic" in lines[0], "it names the failing and the used variant")
 check(f"matmul f32: uses matmul_generic | {bad} FAIL" in p.stdout, "devices shows the fallback")
 
-p = devices("layernorm")
+p = devices("layernorm_rows,layernorm")
 check(p.returncode != 0, "no layernorm kernel left: the command fails")
 check("no layernorm kernel agrees with the CPU reference" in p.stderr, "with an error that says why")
 
