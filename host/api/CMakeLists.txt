@@ -1,8 +1,9 @@
 # haptic_api: haptic-vk as a library (libhaptic_vk), whose whole public interface is
 # haptic_vk/api.h: standard C++ types only, so users need none of the project's dependencies'
-# headers. Static by default (the Python module links it in); HAPTIC_API_SHARED builds
-# libhaptic_vk.so for installing.
-option(HAPTIC_API_SHARED "Build the haptic_vk library (target haptic_api) as a shared library" OFF)
+# headers. Shared by default, as `cmake --install` and the package carry it (the Python module
+# finds it through its $ORIGIN rpath); -DHAPTIC_API_SHARED=OFF links it into the module instead
+# (then no C++ API is installed).
+option(HAPTIC_API_SHARED "Build the haptic_vk library (target haptic_api) as a shared library" ON)
 if(HAPTIC_API_SHARED)
   set(haptic_api_kind SHARED)
 else()
