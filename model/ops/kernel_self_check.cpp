@@ -243,6 +243,16 @@ struct Variant {
   std::optional<bool> ln_rows;
 };
 
+// A variant pointing one of Auto's choices at `value` (aggregate initialisation would have to
+// spell out every other choice).
+template <class T>
+Variant variant(const char* name, std::optional<T> Variant::*choice, T value) {
+  Variant v;
+  v.name = name;
+  v.*choice = value;
+  return v;
+}
+
 std::set<std::string> forced_from_env() {
   std::set<std::string> s;
   const char* e = std::getenv("HAPTIC_SELF_CHECK_FORCE_FAIL");
@@ -270,26 +280,29 @@ SelfCheck run_locked(Device& d, const std::set<std::string>& force_fail) {
   };
   std::vector<Family> fams;
   fams.push_back({"matmul f32",
-                  {cpu ? Variant{.name = "matmul_lanes", .mm = MK::Lanes} : Variant{.name = "matmul_tiled", .mm = MK::Tiled},
-                   Variant{.name = "matmul_generic", .mm = MK::Generic}},
+                  {cpu ? variant("matmul_lanes", &Variant::mm, MK::Lanes)
+                       : variant("matmul_tiled", &Variant::mm, MK::Tiled),
+                   variant("matmul_generic", &Variant::mm, MK::Generic)},
                   [](Bench& b, const Variant&, bool c) { return check_matmul(b, false, false, c); }});
   std::vector<Variant> f16;
-  if (info.coop_matmul_f16) f16.push_back({.name = "matmul_coop", .mm = MK::Coop});
-  f16.push_back(cpu ? Variant{.name = "matmul_lanes_f16w", .mm = MK::Lanes} : Variant{.name = "matmul_tiled_f16w", .mm = MK::Tiled});
-  f16.push_back({.name = "matmul_generic_f16w", .mm = MK::Generic});
+  if (info.coop_matmul_f16) f16.push_back(variant("matmul_coop", &Variant::mm, MK::Coop));
+  f16.push_back(cpu ? variant("matmul_lanes_f16w", &Variant::mm, MK::Lanes)
+                    : variant("matmul_tiled_f16w", &Variant::mm, MK::Tiled));
+  f16.push_back(variant("matmul_generic_f16w", &Variant::mm, MK::Generic));
   fams.push_back({"matmul f16w", f16, [](Bench& b, const Variant& v, bool c) {
                     return check_matmul(b, true, v.mm == MK::Coop, c);
                   }});
   std::vector<Variant> at;
-  if (cpu) at.push_back({.name = "attention_rows", .rows = true});
-  at.push_back({.name = "attention_generic", .rows = false});
+  if (cpu) at.push_back(variant("attention_rows", &Variant::rows, true));
+  at.push_back(variant("attention_generic", &Variant::rows, false));
   fams.push_back({"attention", at, [](Bench& b, const Variant&, bool c) { return check_attention(b, c); }});
   std::vector<Variant> ln;
-  if (cpu) ln.push_back({.name = "layernorm_rows", .ln_rows = true});
-  ln.push_back({.name = "layernorm", .ln_rows = false});
+  if (cpu) ln.push_back(variant("layernorm_rows", &Variant::ln_rows, true));
+  ln.push_back(variant("layernorm", &Variant::ln_rows, false));
   fams.push_back({"layernorm", ln, [](Bench& b, const Variant&, bool c) { return check_layernorm(b, c); }});
   // The detector's: each of the two shapes serves the other device kind too, only slower.
-  const Variant lanes{.name = "conv_lanes", .conv = ConvKernel::Lanes}, tiled{.name = "conv_tiled", .conv = ConvKernel::Tiled};
+  const Variant lanes = variant("conv_lanes", &Variant::conv, ConvKernel::Lanes),
+                tiled = variant("conv_tiled", &Variant::conv, ConvKernel::Tiled);
   fams.push_back({"conv", cpu ? std::vector<Variant>{lanes, tiled} : std::vector<Variant>{tiled, lanes},
                   [](Bench& b, const Variant&, bool c) { return check_conv(b, c); }});
 

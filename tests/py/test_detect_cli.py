@@ -105,11 +105,15 @@ def main():
                      "--no-videos", "--quiet"])
             same = r.returncode == 0 and np.array_equal(landmarks(os.path.join(o, "keypoints.json"), "right", 8), outs[be])
             check(same, f"--palm-batch 4 gives the same landmarks as single palm calls on {be} ({r.stderr.strip()[-200:]})")
+        # Each frame's landmarks place the next frame's crop, so rounding-level differences grow
+        # along the track: frame 0 differs by 0.04 % of the hand, and two correct CPU levels of
+        # the same kernels (HAPTIC_CPU_ISA=avx2 against baseline) already differ by 1.9 % at
+        # frame 5. A wrong kernel moves landmarks by tens of percent; the bound is 4 %.
         diff = np.abs(outs["vulkan"] - outs["cpu"])
         size = np.ptp(outs["cpu"], axis=1).max(axis=1)  # each frame's hand size, px
         worst = float(np.nanmax(diff.max(axis=(1, 2)) / size))
         med = float(np.nanmedian(diff))
-        check(np.isfinite(outs["vulkan"]).all() and med < 0.1 and worst < 0.02,
+        check(np.isfinite(outs["vulkan"]).all() and med < 0.1 and worst < 0.04,
               f"Vulkan and CPU landmarks agree (median {med:.3f} px, worst {100 * worst:.2f} % of the hand)")
 
         # The two-hands photo as a one-frame folder.

@@ -13,7 +13,9 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
   # -march after the global options, so a HAPTIC_NATIVE build's units keep their own level.
   set(HAPTIC_ISA_FLAGS_baseline -march=x86-64 -mtune=generic)
   set(HAPTIC_ISA_FLAGS_avx2 -march=x86-64-v3 -mtune=generic)
-  set(HAPTIC_ISA_FLAGS_avx512 -march=x86-64-v4 -mtune=generic)
+  # GCC 12's avx512fintrin.h makes its "undefined" vectors as `__m512 __Y = __Y;`, which
+  # -Wmaybe-uninitialized reports at every Eigen packet op inlined into the unit (220 times).
+  set(HAPTIC_ISA_FLAGS_avx512 -march=x86-64-v4 -mtune=generic -Wno-maybe-uninitialized)
 endif()
 set(HAPTIC_ISA_ENUM_baseline Baseline)
 set(HAPTIC_ISA_ENUM_avx2 Avx2)
