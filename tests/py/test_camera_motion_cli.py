@@ -12,15 +12,9 @@ import sys
 import tempfile
 
 import numpy as np
+from checks import check, exit_status
 
 FRAMES = 16
-failures = []
-
-
-def check(cond, what):
-    print(("ok   " if cond else "FAIL ") + what)
-    if not cond:
-        failures.append(what)
 
 
 def run(args):
@@ -84,8 +78,7 @@ def main():
                                             os.path.join(inputs, "camera_poses.json"), "--out", out])
         check(r.returncode != 0 and "excludes" in r.stderr and not os.path.exists(out),
               f"both camera options refused, nothing written ({r.stderr.strip()[-200:]})")
-    print(f"{len(failures)} failure(s)")
-    return 1 if failures else 0
+    return exit_status()
 
 
 if __name__ == "__main__":

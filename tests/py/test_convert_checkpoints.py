@@ -20,19 +20,13 @@ import zipfile
 import numpy as np
 import torch
 
+from checks import check, failures
+
 BIN = os.environ.get("HAPTIC_BIN")
 FIX = os.environ.get("HAPTIC_FIXTURES", "")
 if not BIN or not os.path.exists(BIN):
     print("SKIP: HAPTIC_BIN not set (the haptic program is not built)")
     sys.exit(77)
-
-failures = []
-
-
-def check(cond, what):
-    print(("ok   " if cond else "FAIL ") + what)
-    if not cond:
-        failures.append(what)
 
 
 def convert(*args):

@@ -24,14 +24,7 @@ import cv2
 import numpy as np
 
 from hand_data import DATA, frames_folder, missing_models_status
-
-failures = []
-
-
-def check(cond, what):
-    print(("ok   " if cond else "FAIL ") + what)
-    if not cond:
-        failures.append(what)
+from checks import check, failures
 
 
 def run(args, timeout=900):

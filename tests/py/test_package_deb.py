@@ -7,14 +7,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
-
-failures = []
-
-
-def check(cond, what):
-    print(("ok   " if cond else "FAIL ") + what)
-    if not cond:
-        failures.append(what)
+from checks import check, exit_status
 
 
 def run(args, **kw):
@@ -93,8 +86,7 @@ def main():
         check(not missing, f"every linked library's package is in Depends (missing: {sorted(missing)})")
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    print(f"{len(failures)} failures" if failures else "all ok")
-    return 1 if failures else 0
+    return exit_status()
 
 
 if __name__ == "__main__":

@@ -13,15 +13,9 @@ import sys
 import tempfile
 
 import numpy as np
+from checks import check, failures
 
 FRAMES = 16
-failures = []
-
-
-def check(cond, what):
-    print(("ok   " if cond else "FAIL ") + what)
-    if not cond:
-        failures.append(what)
 
 
 def run(args):

@@ -14,6 +14,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import safetensors_file  # noqa: E402
+from checks import check, failures
 
 try:
     import cv2
@@ -21,13 +22,6 @@ except ImportError:  # python3-opencv; only the video checks need it
     cv2 = None
 
 FRAMES = 16
-failures = []
-
-
-def check(cond, what):
-    print(("ok   " if cond else "FAIL ") + what)
-    if not cond:
-        failures.append(what)
 
 
 def run(args, env=None):

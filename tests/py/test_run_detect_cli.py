@@ -15,15 +15,9 @@ import cv2
 import numpy as np
 
 from hand_data import DATA, frames_folder, missing_models_status
+from checks import check, failures
 
 FRAMES = 10
-failures = []
-
-
-def check(cond, what):
-    print(("ok   " if cond else "FAIL ") + what)
-    if not cond:
-        failures.append(what)
 
 
 def run(args, timeout=900):

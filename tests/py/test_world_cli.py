@@ -14,6 +14,7 @@ import sys
 import tempfile
 
 import numpy as np
+from checks import check, failures
 
 try:
     import cv2
@@ -21,13 +22,6 @@ except ImportError:  # python3-opencv; only the video check needs it
     cv2 = None
 
 FRAMES = 8
-failures = []
-
-
-def check(cond, what):
-    print(("ok   " if cond else "FAIL ") + what)
-    if not cond:
-        failures.append(what)
 
 
 def run(args):
