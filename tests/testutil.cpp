@@ -1,5 +1,7 @@
 #include "tests/testutil.h"
 
+#include "model/io/random_weights.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
@@ -23,11 +25,7 @@ std::string fixture(const std::string& name) {
 }
 
 std::vector<float> random_floats(size_t n, uint64_t seed, float lo, float hi) {
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<float> d(lo, hi);
-  std::vector<float> v(n);
-  for (auto& x : v) x = d(rng);
-  return v;
+  return uniform_floats(n, seed, lo, hi);
 }
 
 TempDir::TempDir() {

@@ -3,6 +3,7 @@
 #include "bench/lib/bench.h"
 #include "kernels/embedded.h"
 #include "model/io/array.h"
+#include "model/io/random_weights.h"
 #include "model/mano/mano_model.h"
 #include "model/mano/synthetic_hand.h"
 #include "model/mano_vk.h"
@@ -26,14 +27,6 @@
 namespace haptic::bench {
 
 namespace {
-
-std::vector<float> rnd(size_t n, uint32_t seed, float lo = -1.f, float hi = 1.f) {
-  std::mt19937 g(seed);
-  std::uniform_real_distribution<float> d(lo, hi);
-  std::vector<float> v(n);
-  for (auto& x : v) x = d(g);
-  return v;
-}
 
 // The Vulkan device's FMA peak: kernels/fma_peak.comp at several chain counts (the best count
 // differs between GPUs and lavapipe), enough invocations to fill a large GPU, iterations grown
@@ -119,9 +112,9 @@ void matmuls(Ctx& c) {
     const std::string op = "matmul " + m.what;
     if (!c.want(op)) continue;
     c.d.arena().reset();
-    auto X = rnd(size_t(m.M) * m.K, 1), W = rnd(size_t(m.N) * m.K, 2, -0.03f, 0.03f),
-         b = rnd(m.N, 3);
-    std::vector<float> Y(size_t(m.M) * m.N), R = rnd(Y.size(), 4);
+    auto X = uniform_floats(size_t(m.M) * m.K, 1), W = uniform_floats(size_t(m.N) * m.K, 2, -0.03f, 0.03f),
+         b = uniform_floats(m.N, 3);
+    std::vector<float> Y(size_t(m.M) * m.N), R = uniform_floats(Y.size(), 4);
     ops::Linear l;
     l.x = c.d.upload(X);
     if (m.f16) {
@@ -169,7 +162,7 @@ void attentions(Ctx& c) {
     if (!c.want(op)) continue;
     c.d.arena().reset();
     const int inner = a.heads * a.dh;
-    auto q = rnd(size_t(a.batch) * a.Lq * inner, 5), kv = rnd(size_t(a.batch) * a.Lk * inner * 2, 6);
+    auto q = uniform_floats(size_t(a.batch) * a.Lq * inner, 5), kv = uniform_floats(size_t(a.batch) * a.Lk * inner * 2, 6);
     std::vector<float> out(size_t(a.batch) * a.Lq * inner);
     ops::Attention at;
     at.q = c.d.upload(q);
@@ -197,7 +190,7 @@ void layernorms(Ctx& c) {
   if (!c.want("layernorm vit")) return;
   c.d.arena().reset();
   const int n = c.o.images * 192, cols = 1280;
-  auto x = rnd(size_t(n) * cols, 7), g = rnd(cols, 8), b = rnd(cols, 9);
+  auto x = uniform_floats(size_t(n) * cols, 7), g = uniform_floats(cols, 8), b = uniform_floats(cols, 9);
   std::vector<float> y(x.size());
   auto sx = c.d.upload(x), sg = c.d.upload(g), sb = c.d.upload(b), sy = c.d.zeros(y.size());
   Row r;
@@ -223,9 +216,9 @@ void lbs(Ctx& c) {
   ManoVk vk(m, c.d, weights);
   ref::ManoRef cpu(m);
   // Small random rotations (orthonormalised through 6D) and shapes.
-  std::vector<float> six = rnd(size_t(N) * m.J * 6, 10, -0.3f, 0.3f);
+  std::vector<float> six = uniform_floats(size_t(N) * m.J * 6, 10, -0.3f, 0.3f);
   for (size_t i = 0; i < six.size(); i += 6) { six[i] += 1.f; six[i + 4] += 1.f; }
-  std::vector<float> R(size_t(N) * m.J * 9), betas = rnd(size_t(N) * m.nb, 11);
+  std::vector<float> R(size_t(N) * m.J * 9), betas = uniform_floats(size_t(N) * m.nb, 11);
   ref::rot6d_to_matrix(six.data(), R.data(), int64_t(N) * m.J);
   const hvk::Slice sR = c.d.upload(R), sb = c.d.upload(betas);
   Row r;

@@ -5,6 +5,14 @@
 
 namespace haptic {
 
+std::vector<float> uniform_floats(size_t n, uint64_t seed, float lo, float hi) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<float> d(lo, hi);
+  std::vector<float> v(n);
+  for (auto& x : v) x = d(rng);
+  return v;
+}
+
 Weights random_weights(const ModelConfig& c, uint64_t seed) {
   Weights w;
   w.config = c;

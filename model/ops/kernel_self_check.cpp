@@ -1,6 +1,7 @@
 #include "model/ops/kernel_self_check.h"
 
 #include "model/io/array.h"
+#include "model/io/random_weights.h"
 #include "model/ops/detector_ops.h"
 #include "model/ops/device.h"
 #include "model/ref/conv_ref.h"
@@ -52,14 +53,6 @@ void set_choice(const hvk::DeviceInfo& d, const Choice& c) {
   g_choice[key(d)] = c;
 }
 
-std::vector<float> rnd(size_t n, uint32_t seed, float lo, float hi) {
-  std::mt19937 g(seed);
-  std::uniform_real_distribution<float> u(lo, hi);
-  std::vector<float> v(n);
-  for (auto& x : v) x = u(g);
-  return v;
-}
-
 // The device side of one check: a small arena of its own (the device's is the caller's) and
 // the device's transfers and recorder.
 struct Bench {
@@ -102,8 +95,8 @@ double worst(std::vector<float> got, const std::vector<float>& want,
 // drops or misplaces one product term misses by |x·w| ~ Σ|x·w|/K, over 50× this.
 double check_matmul(Bench& b, bool f16, bool coop, bool corrupt) {
   const int M = 40, N = 72, K = 68;
-  auto X = rnd(size_t(M) * K, 11, -1.f, 1.f), W = rnd(size_t(N) * K, 12, -0.5f, 0.5f),
-       bias = rnd(N, 13, -1.f, 1.f);
+  auto X = uniform_floats(size_t(M) * K, 11, -1.f, 1.f), W = uniform_floats(size_t(N) * K, 12, -0.5f, 0.5f),
+       bias = uniform_floats(N, 13, -1.f, 1.f);
   std::vector<uint16_t> Wh;
   if (f16) {
     Wh.resize(W.size());
@@ -140,7 +133,7 @@ double check_matmul(Bench& b, bool f16, bool coop, bool corrupt) {
 // product's rounding into the weights: 8·√dh·u·max|v|·(1 + max|logit|), as tests/test_ops_vk.
 double check_attention(Bench& b, bool corrupt) {
   const int heads = 2, dh = 80, Lq = 5, Lk = 7, inner = heads * dh, ld = 3 * inner;
-  auto q = rnd(size_t(Lq) * ld, 21, -2.f, 2.f), kv = rnd(size_t(Lk) * ld, 22, -2.f, 2.f);
+  auto q = uniform_floats(size_t(Lq) * ld, 21, -2.f, 2.f), kv = uniform_floats(size_t(Lk) * ld, 22, -2.f, 2.f);
   const float scale = 1.f / std::sqrt(float(dh));
   std::vector<float> want(size_t(Lq) * inner);
   ref::attention(q.data(), ld, kv.data() + inner, ld, kv.data() + 2 * inner, ld, want.data(),
@@ -164,8 +157,8 @@ double check_attention(Bench& b, bool corrupt) {
 // largest output, as tests/test_ops_vk.
 double check_layernorm(Bench& b, bool corrupt) {
   const int rows = 3, cols = 1280;
-  auto x = rnd(size_t(rows) * cols, 31, -3.f, 5.f), g = rnd(cols, 32, -1.f, 1.f),
-       be = rnd(cols, 33, -1.f, 1.f);
+  auto x = uniform_floats(size_t(rows) * cols, 31, -3.f, 5.f), g = uniform_floats(cols, 32, -1.f, 1.f),
+       be = uniform_floats(cols, 33, -1.f, 1.f);
   std::vector<float> want(x.size());
   ref::layernorm(x.data(), g.data(), be.data(), want.data(), rows, cols, 1e-6f);
   b.arena.reset();
@@ -202,8 +195,8 @@ double check_conv(Bench& b, bool corrupt) {
     const ref::Window win{k, k, stride, stride, Padding::Same, Activation::None};
     const ref::Nhwc ys{1, ref::tflite_axis(xs.h, k, stride, win.padding).out,
                        ref::tflite_axis(xs.w, k, stride, win.padding).out, O};
-    auto x = rnd(xs.size(), dw ? 41 : 42, -1.f, 1.f), bias = rnd(O, 43, -1.f, 1.f);
-    auto w = rnd(size_t(dw ? 1 : O) * k * k * C, dw ? 44 : 45, -0.5f, 0.5f);
+    auto x = uniform_floats(xs.size(), dw ? 41 : 42, -1.f, 1.f), bias = uniform_floats(O, 43, -1.f, 1.f);
+    auto w = uniform_floats(size_t(dw ? 1 : O) * k * k * C, dw ? 44 : 45, -0.5f, 0.5f);
     const std::vector<uint16_t> wh = halves(w);
     std::vector<float> want(ys.size()), sum_abs(ys.size());
     const auto ax = absv(x), aw = absv(w);
