@@ -256,7 +256,7 @@ struct E2e {
 }  // namespace
 
 E2eCosts run_e2e(const Options& o, Sink& out) {
-  E2e e{o, out, bench_config(o.quick ? "small" : o.model), {}, o.quick ? "small" : o.model};
+  E2e e{o, out, bench_config(o.quick ? "small" : o.model), {}, o.quick ? "small" : o.model, {}};
   std::printf("\nend to end: %s model (ViT %d x %d, decoder %d x %d), windows of %d frames, "
               "1 cold window then %d\n", e.model_name.c_str(), e.c.vit.depth, e.c.vit.embed_dim,
               e.c.dec.depth, e.c.dec.dim, kFrames, o.e2e_windows);

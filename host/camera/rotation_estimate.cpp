@@ -137,12 +137,4 @@ CameraTrajectory estimate_camera_rotation(const std::string& video_path, const I
   return estimate_camera_rotation_report(video_path, intr, hand_boxes, opts).trajectory;
 }
 
-std::vector<std::vector<Box>> boxes_per_frame(const BoxesFile& boxes, int64_t frames) {
-  std::vector<std::vector<Box>> out(size_t(std::max<int64_t>(frames, 0)));
-  for (const Track& t : boxes.tracks)
-    for (size_t f = 0; f < t.boxes.size() && f < out.size(); ++f)
-      if (t.boxes[f]) out[f].push_back(*t.boxes[f]);
-  return out;
-}
-
 }  // namespace haptic

@@ -56,8 +56,4 @@ RotationEstimate estimate_camera_rotation_report(const std::string& video_path, 
                                                  const std::vector<std::vector<Box>>& hand_boxes,
                                                  const RotationEstimateOptions& opts = {});
 
-// The per-frame boxes of every track of a boxes file (frames without a box contribute none),
-// in the form estimate_camera_rotation takes. frames: the video's length.
-std::vector<std::vector<Box>> boxes_per_frame(const BoxesFile& boxes, int64_t frames);
-
 }  // namespace haptic
