@@ -1,11 +1,14 @@
 // `haptic devices`: the Vulkan devices found, the features that matter to the engine, and which
 // one a run would use (discrete, then integrated, then virtual, then CPU; --device N or
 // HAPTIC_VK_DEVICE override), and the kernel self-check on that device: per kernel family the
-// variant a run uses and what each one tried did against the CPU reference.
+// variant a run uses and what each one tried did against the CPU reference; then the CPU path's
+// GEMM libraries and the per-shape choices measured on this machine.
 #include "engine/context.h"
 #include "host/command.h"
 #include "model/ops/device.h"
 #include "model/ops/kernel_self_check.h"
+#include "model/ref/gemm.h"
+#include "model/ref/gemm_table.h"
 
 #include <cstdio>
 #include <memory>
@@ -15,6 +18,22 @@ namespace haptic {
 namespace {
 
 std::string mib(uint64_t b) { return std::to_string(b >> 20) + " MiB"; }
+
+// The CPU path's GEMM: the libraries, and the per-shape choices this machine's table holds.
+void list_cpu_gemm() {
+  std::printf("cpu path: %s\n", ref::gemm_description().c_str());
+  if (ref::forced_gemm_backend()) return;
+  ref::GemmTable& t = ref::GemmTable::instance();
+  t.refresh();
+  const auto entries = t.entries();
+  std::printf("GEMM table %s: %zu shapes\n", t.path().empty() ? "(in memory)" : t.path().c_str(),
+              entries.size());
+  for (const auto& [key, m] : entries) {
+    std::printf("  %-22s %-9s", key.c_str(), ref::gemm_backend_name(m.best));
+    for (const auto& [lib, g] : m.gflops) std::printf(" %s %.1f", lib.c_str(), g);
+    std::printf(" GFLOP/s at %d rows\n", m.measured_m);
+  }
+}
 
 void list_devices(std::optional<uint32_t> want) {
   auto devs = hvk::Context::list_devices();
@@ -47,6 +66,7 @@ void list_devices(std::optional<uint32_t> want) {
   const ops::SelfCheck& s = ops::self_check(dev);
   std::printf("kernel self-check on device %u against the CPU reference (%.0f ms):\n", chosen, s.ms);
   for (const auto& f : s.families) std::printf("  %s\n", ops::describe(f).c_str());
+  list_cpu_gemm();
 }
 
 const Command kDevices("devices", [](CLI::App& app) {

@@ -32,8 +32,16 @@ haptic_isa_units(haptic_ref kernels DEPS haptic_formats Eigen3::Eigen OpenMP::Op
 # OpenBLAS by its own name: Debian's generic libblas.so.3 may be the netlib reference (~100x
 # slower). model/ref/gemm.cpp checks at run time which kernels it uses.
 pkg_check_modules(OPENBLAS REQUIRED IMPORTED_TARGET openblas)
+# oneDNN's matmul is one of the GEMMs measured per shape (ref/gemm_table.h); BLIS is another,
+# opened at run time (ref/gemm_blis.cpp: it exports OpenBLAS's names), from Debian's multiarch
+# folder first.
+find_package(dnnl REQUIRED CONFIG)
 target_link_libraries(haptic_ref PUBLIC haptic_formats Eigen3::Eigen OpenMP::OpenMP_CXX
-                      PRIVATE PkgConfig::OPENBLAS)
+                      PRIVATE PkgConfig::OPENBLAS DNNL::dnnl ${CMAKE_DL_LIBS})
+if(CMAKE_LIBRARY_ARCHITECTURE)
+  set_source_files_properties(ref/gemm_blis.cpp PROPERTIES COMPILE_DEFINITIONS
+                              "HAPTIC_LIBRARY_ARCH=\"${CMAKE_LIBRARY_ARCHITECTURE}\"")
+endif()
 
 add_library(haptic_detector STATIC detector/graph_plan.cpp detector/graph_cpu.cpp
             detector/gemm_epilogue.cpp detector/depthwise_cpu.cpp detector/detector_kernels.cpp

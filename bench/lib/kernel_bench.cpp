@@ -81,7 +81,10 @@ std::string describe(const VkPeak& p) {
 struct Row {
   std::string op, shape;
   double flops = 0, bytes = 0;  // rate in GFLOP/s where flops, else GB/s
-  double vk_s = 0, cpu_s = 0, eigen_s = 0;
+  double vk_s = 0, cpu_s = 0;
+  // Matmuls: the product alone on each GEMM library, and the one the CPU path's table picks.
+  std::vector<std::pair<std::string, double>> lib_s;
+  std::string picked;
 };
 
 struct Ctx {
@@ -140,13 +143,15 @@ void matmuls(Ctx& c) {
       ref::linear(X.data(), W.data(), b.data(), Y.data(), m.M, m.N, m.K, l.act,
                   m.res ? R.data() : nullptr);
     };
-    const ref::GemmLib chosen = ref::gemm_lib();
     r.cpu_s = median_seconds(cpu, c.o.repeats);
-    // Eigen's own GEMM on the same product, the alternative the CPU path weighs OpenBLAS against.
-    ref::set_gemm_lib(chosen == ref::GemmLib::Eigen ? ref::GemmLib::OpenBlas : ref::GemmLib::Eigen);
-    r.eigen_s = median_seconds(cpu, c.o.repeats);
-    ref::set_gemm_lib(chosen);
-    if (chosen == ref::GemmLib::Eigen) std::swap(r.cpu_s, r.eigen_s);  // eigen_s: Eigen's
+    r.picked = ref::gemm_backend_name(ref::gemm_backend_for(m.M, m.N, m.K));
+    // The product alone on every library the table chooses among, the same run.
+    for (ref::GemmBackend lib : ref::kAllGemmBackends) {
+      if (!ref::gemm_backend_available(lib)) continue;
+      r.lib_s.emplace_back(ref::gemm_backend_name(lib), median_seconds([&] {
+        ref::gemm_nt_on(lib, X.data(), m.K, W.data(), m.K, Y.data(), m.N, m.M, m.N, m.K, 0.f);
+      }, c.o.repeats));
+    }
     c.rows.push_back(r);
   }
 }
@@ -236,6 +241,30 @@ void lbs(Ctx& c) {
   c.rows.push_back(r);
 }
 
+// Every GEMM library at every matmul row's shape, as % of the CPU's measured FMA peak (the
+// product alone: no bias, activation or residual), and the one the CPU path's table picked.
+void gemm_library_table(const std::vector<Row>& rows, double cpu_peak) {
+  bool header = false;
+  for (const Row& r : rows) {
+    if (r.lib_s.empty()) continue;
+    if (!header) {
+      std::printf("\nGEMM libraries, the product alone, %% of the CPU peak %.1f GFLOP/s "
+                  "(* = the table's pick):\n%-24s %-18s", cpu_peak, "op", "shape");
+      for (const auto& [lib, s] : r.lib_s) std::printf(" %11s", lib.c_str());
+      std::printf("\n");
+      header = true;
+    }
+    std::printf("%-24s %-18s", r.op.c_str(), r.shape.c_str());
+    for (const auto& [lib, s] : r.lib_s) {
+      char cell[32];
+      std::snprintf(cell, sizeof cell, "%s%.1f%%", lib == r.picked ? "*" : "",
+                    100 * r.flops / s * 1e-9 / cpu_peak);
+      std::printf(" %11s", cell);
+    }
+    std::printf("\n");
+  }
+}
+
 }  // namespace
 
 int run_kernels(const Options& o, Sink& out) {
@@ -290,21 +319,20 @@ int run_kernels(const Options& o, Sink& out) {
   out.line(cpu_json(cpu_after, "after"));
 
   int over = 0;
-  std::printf("\n%-24s %-22s %11s %8s %6s %11s %8s %6s %8s %8s\n", "op", "shape", "vulkan us",
-              "rate", "%peak", "cpu us", "rate", "%peak", "vk/cpu", "blas/eig");
+  std::printf("\n%-24s %-22s %11s %8s %6s %11s %8s %6s %8s %9s\n", "op", "shape", "vulkan us",
+              "rate", "%peak", "cpu us", "rate", "%peak", "vk/cpu", "cpu gemm");
   for (const Row& r : c.rows) {
     const double work = r.flops ? r.flops : r.bytes;
     const double vk = work / r.vk_s * 1e-9, cpu = work / r.cpu_s * 1e-9;
-    const double eig = r.eigen_s ? work / r.eigen_s * 1e-9 : 0;
     const char* unit = r.flops ? "gflops" : "gbps";
-    // A row whose rate (on either backend, either GEMM) is above its device's peak fails.
+    // A row whose rate (on either backend, any GEMM library) is above its device's peak fails.
     const bool vk_over = r.flops && vk > peak;
-    const bool cpu_over = r.flops && std::max(cpu, eig) > cpu_peak;
+    bool cpu_over = r.flops && cpu > cpu_peak;
+    for (const auto& [lib, s] : r.lib_s) cpu_over = cpu_over || r.flops / s * 1e-9 > cpu_peak;
     over += (vk_over ? 1 : 0) + (cpu_over ? 1 : 0);
-    std::string ratio = r.eigen_s ? std::to_string(r.eigen_s / r.cpu_s).substr(0, 5) : "";
-    std::printf("%-24s %-22s %11.1f %8.2f %6.1f %11.1f %8.2f %6.1f %8.3f %8s%s%s%s\n", r.op.c_str(),
+    std::printf("%-24s %-22s %11.1f %8.2f %6.1f %11.1f %8.2f %6.1f %8.3f %9s%s%s%s\n", r.op.c_str(),
                 r.shape.c_str(), r.vk_s * 1e6, vk, r.flops ? 100 * vk / peak : 0.0, r.cpu_s * 1e6,
-                cpu, r.flops ? 100 * cpu / cpu_peak : 0.0, r.cpu_s / r.vk_s, ratio.c_str(),
+                cpu, r.flops ? 100 * cpu / cpu_peak : 0.0, r.cpu_s / r.vk_s, r.picked.c_str(),
                 r.flops ? "" : "  (GB/s)", vk_over ? "  FAIL: vulkan above its peak" : "",
                 cpu_over ? "  FAIL: cpu above its peak" : "");
     nlohmann::json j = {{"kind", "kernel"}, {"op", r.op}, {"shape", r.shape}, {"device", dev},
@@ -320,17 +348,19 @@ int run_kernels(const Options& o, Sink& out) {
     j["device_peak_gflops"] = cpu_peak;
     j["above_peak"] = r.flops && cpu > cpu_peak;
     j.erase("vk_over_cpu_speed");
-    if (r.eigen_s) j["gemm"] = ref::gemm_lib() == ref::GemmLib::OpenBlas ? "openblas" : "eigen";
+    if (!r.picked.empty()) j["gemm"] = r.picked;
     out.line(j);
-    if (r.eigen_s) {
-      j["device"] = "cpu (Eigen GEMM)";
-      j["gemm"] = "eigen";
-      j["us"] = r.eigen_s * 1e6;
-      j[unit] = eig;
-      j["above_peak"] = eig > cpu_peak;
+    for (const auto& [lib, s] : r.lib_s) {
+      j["kind"] = "gemm_library";
+      j["device"] = cpu_dev;
+      j["gemm"] = lib;
+      j["us"] = s * 1e6;
+      j[unit] = r.flops / s * 1e-9;
+      j["above_peak"] = r.flops / s * 1e-9 > cpu_peak;
       out.line(j);
     }
   }
+  gemm_library_table(c.rows, cpu_peak);
   return over;
 }
 

@@ -2,16 +2,12 @@
 
 #include "model/io/array.h"
 #include "model/ref/cpu_isa.h"
-#include "model/ref/isa/ref_kernels.h"
+#include "model/ref/gemm_table.h"
 
-#include <Eigen/Core>  // the version, for the description
-#include <cblas.h>
+#include <Eigen/Core>
 #include <omp.h>
 
-#include <algorithm>
-#include <cctype>
 #include <cstdlib>
-#include <mutex>
 
 namespace haptic::ref {
 
@@ -21,80 +17,39 @@ using RowMat = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMa
 using StrideO = Eigen::OuterStride<>;
 using MapS = Eigen::Map<RowMat, 0, StrideO>;
 
-std::string lower(std::string s) {
-  for (char& c : s) c = char(std::tolower(static_cast<unsigned char>(c)));
-  return s;
-}
-
-// OpenBLAS 0.3.21's x86 kernel families that use 512-bit vectors.
-bool core_has_avx512(const std::string& core) {
-  const std::string c = lower(core);
-  return c == "skylakex" || c == "cooperlake" || c == "sapphirerapids";
-}
-
-struct Choice {
-  GemmLib lib = GemmLib::OpenBlas;
-  std::string why;
-};
-
-Choice choose() {
-  Choice c;
-  if (const char* e = std::getenv("HAPTIC_CPU_GEMM")) {
-    const std::string v = lower(e);
-    if (v == "openblas") c.lib = GemmLib::OpenBlas;
-    else if (v == "eigen") c.lib = GemmLib::Eigen;
-    else
-      throw InputError("HAPTIC_CPU_GEMM='" + std::string(e) + "': expected openblas or eigen");
-    c.why = "HAPTIC_CPU_GEMM";
-    return c;
-  }
-  const std::string core = openblas_core();
-  // Eigen runs AVX-512 here; OpenBLAS with AVX2 kernels reaches about half the peak.
-  if (cpu_isa() == CpuIsa::Avx512 && !core_has_avx512(core)) {
-    c.lib = GemmLib::Eigen;
-    c.why = "OpenBLAS uses its " + core + " kernels (OPENBLAS_CORETYPE?) on an AVX-512 CPU";
-  }
-  return c;
-}
-
-std::once_flag g_once;
-Choice g_choice;
-
-const Choice& choice() {
-  std::call_once(g_once, [] {
-    g_choice = choose();
-    // One thread count for both pools, the one OMP_NUM_THREADS sets.
-    openblas_set_num_threads(omp_get_max_threads());
-  });
-  return g_choice;
+std::optional<GemmBackend> read_forced() {
+  const char* e = std::getenv("HAPTIC_CPU_GEMM");
+  if (!e || !*e || std::string(e) == "auto") return std::nullopt;
+  GemmBackend b;
+  if (!gemm_backend_from_name(e, b))
+    throw InputError("HAPTIC_CPU_GEMM='" + std::string(e) +
+                     "': expected auto, openblas, blis, onednn or eigen");
+  if (!gemm_backend_available(b))
+    throw InputError("HAPTIC_CPU_GEMM='" + std::string(e) + "': " + gemm_backend_version(b));
+  return b;
 }
 
 }  // namespace
 
-std::string openblas_core() {
-  const char* c = openblas_get_corename();
-  return c ? c : "unknown";
+std::optional<GemmBackend> forced_gemm_backend() {
+  static const std::optional<GemmBackend> f = read_forced();
+  return f;
 }
 
-GemmLib gemm_lib() { return choice().lib; }
-
-void set_gemm_lib(GemmLib lib) {
-  choice();
-  g_choice.lib = lib;
-  g_choice.why = "set by the caller";
+GemmBackend gemm_backend_for(int M, int N, int K) {
+  if (const auto f = forced_gemm_backend()) return *f;
+  return GemmTable::instance().pick(M, N, K);
 }
 
 std::string gemm_description() {
-  const Choice& c = choice();
-  const std::string threads = std::to_string(omp_get_max_threads()) + " threads, " +
-                              isa_name(cpu_isa()) + " kernels";
-  if (c.lib == GemmLib::OpenBlas) {
-    std::string cfg = openblas_get_config();
-    const auto sp = cfg.find(' ', cfg.find(' ') + 1);  // "OpenBLAS 0.3.21"
-    return cfg.substr(0, sp) + " (" + openblas_core() + " kernels), " + threads;
-  }
-  return "Eigen " + std::to_string(EIGEN_WORLD_VERSION) + "." + std::to_string(EIGEN_MAJOR_VERSION) +
-         " GEMM, " + threads + (c.why.empty() ? "" : " (" + c.why + ")");
+  const std::string tail = ", " + std::to_string(omp_get_max_threads()) + " threads, " +
+                           isa_name(cpu_isa()) + " kernels";
+  if (const auto f = forced_gemm_backend())
+    return gemm_backend_version(*f) + " (HAPTIC_CPU_GEMM)" + tail;
+  std::string libs;
+  for (GemmBackend b : kAllGemmBackends)
+    if (gemm_backend_available(b)) libs += (libs.empty() ? "" : ", ") + gemm_backend_version(b);
+  return "GEMM per shape from " + libs + tail;
 }
 
 void gemm_nt(const float* X, int ldx, const float* W, int ldw, float* Y, int ldy, int M, int N,
@@ -106,12 +61,7 @@ void gemm_nt(const float* X, int ldx, const float* W, int ldw, float* Y, int ldy
     else y *= beta;
     return;
   }
-  if (choice().lib == GemmLib::OpenBlas) {
-    cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, M, N, K, 1.f, X, ldx, W, ldw, beta, Y,
-                ldy);
-    return;
-  }
-  ref_kernels().gemm_nt(X, ldx, W, ldw, Y, ldy, M, N, K, beta);
+  gemm_nt_on(gemm_backend_for(M, N, K), X, ldx, W, ldw, Y, ldy, M, N, K, beta);
 }
 
 }  // namespace haptic::ref

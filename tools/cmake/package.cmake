@@ -23,7 +23,9 @@ set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
 set(HAPTIC_DEB_DEPENDS "libvulkan1")
 # A Vulkan driver for the GPU path (Mesa's covers AMD, Intel and lavapipe); the CPU path runs
 # without one.
-set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "mesa-vulkan-drivers")
+# BLIS is one of the CPU path's GEMM libraries, opened at run time where installed
+# (model/ref/gemm_blis.cpp).
+set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "mesa-vulkan-drivers, libblis4-openmp")
 if(TARGET haptic_vk_py)
   # The module is built for this interpreter's minor version.
   execute_process(COMMAND "${Python3_EXECUTABLE}" -c "import sys; print('%d.%d' % sys.version_info[:2])"
