@@ -52,11 +52,13 @@ TEST(GemmBackends, EveryLibraryMatchesDouble) {
         exact[size_t(m) * c.N + n] = s;
         mag[size_t(m) * c.N + n] = a;
       }
-    for (GemmBackend b : available()) {
-      SCOPED_TRACE(std::string(ref::gemm_backend_name(b)) + " " + std::to_string(c.M) + "x" +
-                   std::to_string(c.N) + "x" + std::to_string(c.K));
+    for (GemmBackend b : available())
+    for (bool serial : {false, true}) {
+      if (!ref::gemm_backend_runs(b, serial)) continue;
+      SCOPED_TRACE(std::string(ref::gemm_backend_name(b)) + (serial ? " serial " : " threaded ") +
+                   std::to_string(c.M) + "x" + std::to_string(c.N) + "x" + std::to_string(c.K));
       std::vector<float> y = y0;
-      ref::gemm_nt_on(b, x.data(), ldx, w.data(), ldw, y.data(), ldy, c.M, c.N, c.K, c.beta);
+      ref::gemm_nt_on(b, serial, x.data(), ldx, w.data(), ldw, y.data(), ldy, c.M, c.N, c.K, c.beta);
       for (int m = 0; m < c.M; ++m) {
         for (int n = 0; n < c.N; ++n) {
           // Any order of K+1 float additions: |error| ≤ (K+1)·u·Σ|terms|, allowed 2x.
@@ -81,6 +83,15 @@ TEST(GemmBackends, NamesRoundTrip) {
   GemmBackend b;
   EXPECT_FALSE(ref::gemm_backend_from_name("cublas", b));
   EXPECT_TRUE(ref::gemm_backend_available(GemmBackend::OpenBlas));
+}
+
+TEST(GemmBackends, SmallProductsRunOnOneThread) {
+  EXPECT_TRUE(ref::gemm_runs_serial(8, 1536, 1024));    // the decoder's per-token products
+  EXPECT_FALSE(ref::gemm_runs_serial(3072, 1280, 1280));  // the ViT's
+  // One mode per key: 3000 and 4096 rows share a key, so they share the mode.
+  EXPECT_EQ(ref::gemm_runs_serial(3000, 64, 64), ref::gemm_runs_serial(4096, 64, 64));
+  EXPECT_FALSE(ref::gemm_backend_runs(GemmBackend::Blis, true));
+  EXPECT_TRUE(ref::gemm_backend_runs(GemmBackend::OpenBlas, true));
 }
 
 TEST(GemmTable, ShapeKeyRoundsRowsUp) {
@@ -108,7 +119,9 @@ TEST(GemmTable, MeasuresOnceAndSharesThroughItsFile) {
   const auto& e = j.at("shapes").at("m8_n96_k64");
   EXPECT_EQ(e.at("backend"), ref::gemm_backend_name(pick));
   EXPECT_EQ(e.at("measured_m"), 8);
-  EXPECT_EQ(e.at("gflops").size(), available().size());
+  size_t runs = 0;  // a small product: every library that runs on one thread
+  for (GemmBackend l : available()) runs += ref::gemm_backend_runs(l, ref::gemm_runs_serial(8, 96, 64));
+  EXPECT_EQ(e.at("gflops").size(), runs);
   for (const auto& [lib, g] : e.at("gflops").items()) EXPECT_GT(g.get<double>(), 0.0) << lib;
 
   // Another process on this machine takes the choice from the file.

@@ -9,6 +9,8 @@
 #include "model/mano_vk.h"
 #include "model/ops/device.h"
 #include "model/ref/gemm.h"
+
+#include <omp.h>
 #include "model/ref/mano_ref.h"
 #include "model/ref/ops_ref.h"
 
@@ -85,6 +87,7 @@ struct Row {
   // Matmuls: the product alone on each GEMM library, and the one the CPU path's table picks.
   std::vector<std::pair<std::string, double>> lib_s;
   std::string picked;
+  bool serial = false;  // run on one thread (ref::gemm_runs_serial)
 };
 
 struct Ctx {
@@ -145,13 +148,16 @@ void matmuls(Ctx& c) {
     };
     r.cpu_s = median_seconds(cpu, c.o.repeats);
     r.picked = ref::gemm_backend_name(ref::gemm_backend_for(m.M, m.N, m.K));
-    // The product alone on every library the table chooses among, the same run.
+    // The product alone on every library the table chooses among, the same run, in the mode
+    // (serial or threaded) the CPU path runs this shape in.
+    const bool serial = ref::gemm_runs_serial(m.M, m.N, m.K);
     for (ref::GemmBackend lib : ref::kAllGemmBackends) {
-      if (!ref::gemm_backend_available(lib)) continue;
+      if (!ref::gemm_backend_runs(lib, serial)) continue;
       r.lib_s.emplace_back(ref::gemm_backend_name(lib), median_seconds([&] {
-        ref::gemm_nt_on(lib, X.data(), m.K, W.data(), m.K, Y.data(), m.N, m.M, m.N, m.K, 0.f);
+        ref::gemm_nt_on(lib, serial, X.data(), m.K, W.data(), m.K, Y.data(), m.N, m.M, m.N, m.K, 0.f);
       }, c.o.repeats));
     }
+    r.serial = serial;
     c.rows.push_back(r);
   }
 }
@@ -249,16 +255,22 @@ void gemm_library_table(const std::vector<Row>& rows, double cpu_peak) {
     if (r.lib_s.empty()) continue;
     if (!header) {
       std::printf("\nGEMM libraries, the product alone, %% of the CPU peak %.1f GFLOP/s "
-                  "(* = the table's pick):\n%-24s %-18s", cpu_peak, "op", "shape");
-      for (const auto& [lib, s] : r.lib_s) std::printf(" %11s", lib.c_str());
+                  "(* = the table's pick; 1t: a small product, run on one thread):\n%-24s %-21s",
+                  cpu_peak, "op", "shape");
+      for (ref::GemmBackend lib : ref::kAllGemmBackends)
+        if (ref::gemm_backend_available(lib)) std::printf(" %11s", ref::gemm_backend_name(lib));
       std::printf("\n");
       header = true;
     }
-    std::printf("%-24s %-18s", r.op.c_str(), r.shape.c_str());
-    for (const auto& [lib, s] : r.lib_s) {
-      char cell[32];
-      std::snprintf(cell, sizeof cell, "%s%.1f%%", lib == r.picked ? "*" : "",
-                    100 * r.flops / s * 1e-9 / cpu_peak);
+    std::printf("%-24s %-21s", r.op.c_str(), (r.shape + (r.serial ? " 1t" : "")).c_str());
+    for (ref::GemmBackend lib : ref::kAllGemmBackends) {
+      if (!ref::gemm_backend_available(lib)) continue;
+      const std::string name = ref::gemm_backend_name(lib);
+      char cell[32] = "-";  // a library that does not run this mode
+      for (const auto& [l, s] : r.lib_s)
+        if (l == name)
+          std::snprintf(cell, sizeof cell, "%s%.1f%%", l == r.picked ? "*" : "",
+                        100 * r.flops / s * 1e-9 / cpu_peak);
       std::printf(" %11s", cell);
     }
     std::printf("\n");
@@ -332,7 +344,8 @@ int run_kernels(const Options& o, Sink& out) {
     over += (vk_over ? 1 : 0) + (cpu_over ? 1 : 0);
     std::printf("%-24s %-22s %11.1f %8.2f %6.1f %11.1f %8.2f %6.1f %8.3f %9s%s%s%s\n", r.op.c_str(),
                 r.shape.c_str(), r.vk_s * 1e6, vk, r.flops ? 100 * vk / peak : 0.0, r.cpu_s * 1e6,
-                cpu, r.flops ? 100 * cpu / cpu_peak : 0.0, r.cpu_s / r.vk_s, r.picked.c_str(),
+                cpu, r.flops ? 100 * cpu / cpu_peak : 0.0, r.cpu_s / r.vk_s,
+                (r.picked + (r.serial ? " 1t" : "")).c_str(),
                 r.flops ? "" : "  (GB/s)", vk_over ? "  FAIL: vulkan above its peak" : "",
                 cpu_over ? "  FAIL: cpu above its peak" : "");
     nlohmann::json j = {{"kind", "kernel"}, {"op", r.op}, {"shape", r.shape}, {"device", dev},
@@ -348,7 +361,10 @@ int run_kernels(const Options& o, Sink& out) {
     j["device_peak_gflops"] = cpu_peak;
     j["above_peak"] = r.flops && cpu > cpu_peak;
     j.erase("vk_over_cpu_speed");
-    if (!r.picked.empty()) j["gemm"] = r.picked;
+    if (!r.picked.empty()) {
+      j["gemm"] = r.picked;
+      j["gemm_threads"] = r.serial ? 1 : omp_get_max_threads();
+    }
     out.line(j);
     for (const auto& [lib, s] : r.lib_s) {
       j["kind"] = "gemm_library";

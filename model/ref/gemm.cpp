@@ -61,7 +61,10 @@ void gemm_nt(const float* X, int ldx, const float* W, int ldw, float* Y, int ldy
     else y *= beta;
     return;
   }
-  gemm_nt_on(gemm_backend_for(M, N, K), X, ldx, W, ldw, Y, ldy, M, N, K, beta);
+  GemmBackend b = gemm_backend_for(M, N, K);
+  const bool serial = gemm_runs_serial(M, N, K);
+  if (!gemm_backend_runs(b, serial)) b = GemmBackend::OpenBlas;  // BLIS forced on a small one
+  gemm_nt_on(b, serial, X, ldx, W, ldw, Y, ldy, M, N, K, beta);
 }
 
 }  // namespace haptic::ref

@@ -4,6 +4,9 @@
 
 #include <Eigen/Core>  // the version, for the description
 #include <cblas.h>
+#include <omp.h>
+
+#include <optional>
 
 namespace haptic::ref {
 
@@ -44,8 +47,26 @@ std::string gemm_backend_version(GemmBackend b) {
   return "?";
 }
 
-void gemm_nt_on(GemmBackend b, const float* X, int ldx, const float* W, int ldw, float* Y, int ldy,
-                int M, int N, int K, float beta) {
+bool gemm_backend_runs(GemmBackend b, bool serial) {
+  return gemm_backend_available(b) && (b != GemmBackend::Blis || !serial);
+}
+
+namespace {
+
+// OpenMP's thread count for the calling thread only (an ICV of its data environment), which
+// OpenBLAS's split, oneDNN and Eigen all read.
+struct OneThread {
+  int was = omp_get_max_threads();
+  OneThread() { omp_set_num_threads(1); }
+  ~OneThread() { omp_set_num_threads(was); }
+};
+
+}  // namespace
+
+void gemm_nt_on(GemmBackend b, bool serial, const float* X, int ldx, const float* W, int ldw,
+                float* Y, int ldy, int M, int N, int K, float beta) {
+  std::optional<OneThread> one;
+  if (serial) one.emplace();
   switch (b) {
     case GemmBackend::OpenBlas: return gemm_nt_openblas(X, ldx, W, ldw, Y, ldy, M, N, K, beta);
     case GemmBackend::Blis: return gemm_nt_blis(X, ldx, W, ldw, Y, ldy, M, N, K, beta);

@@ -23,10 +23,30 @@ bool gemm_backend_available(GemmBackend b);
 // "Eigen 3.4"), or why it is unavailable.
 std::string gemm_backend_version(GemmBackend b);
 
-// The product on one backend with the process's OpenMP thread count (omp_get_max_threads()).
-// M, N, K > 0 (gemm.h handles the empty cases).
-void gemm_nt_on(GemmBackend b, const float* X, int ldx, const float* W, int ldw, float* Y, int ldy,
-                int M, int N, int K, float beta);
+// Products below this many multiply-adds run on one thread: waking a second costs more than
+// it saves on a quiet machine (≤ 0.2 ms a product, the decoder's M = 8 ones), and where other
+// processes hold the cores every parallel region waits out a scheduler slice (4-8 ms measured
+// for an 8x512x1024 product under a parallel build, against 0.55 ms serial).
+constexpr double kSerialGemmMacs = double(1 << 24);
+// Rows rounded up to a power of two: the table's key (the window size changes M only), and what
+// decides serial or threaded, so that one key has one mode.
+inline int gemm_row_class(int M) {
+  int p = 1;
+  while (p < M && p < (1 << 30)) p <<= 1;
+  return p;
+}
+inline bool gemm_runs_serial(int M, int N, int K) {
+  return double(gemm_row_class(M)) * N * K < kSerialGemmMacs;
+}
+
+// Whether the backend can run in that mode: BLIS only threaded (its thread count is
+// process-wide, not per call).
+bool gemm_backend_runs(GemmBackend b, bool serial);
+
+// The product on one backend, on the calling thread (serial) or on the process's OpenMP thread
+// count (omp_get_max_threads()). M, N, K > 0 (gemm.h handles the empty cases).
+void gemm_nt_on(GemmBackend b, bool serial, const float* X, int ldx, const float* W, int ldw,
+                float* Y, int ldy, int M, int N, int K, float beta);
 
 // The OpenBLAS kernel family in use ("Zen", "Haswell", "SkylakeX", ...).
 std::string openblas_core();

@@ -13,9 +13,6 @@ namespace haptic::ref {
 
 namespace {
 
-// Below this many multiply-adds waking the team costs more than it saves.
-constexpr double kSerialMacs = 1 << 18;
-
 struct Grid {
   int tm = 1, tn = 1;
 };
@@ -52,7 +49,7 @@ void gemm_nt_openblas(const float* X, int ldx, const float* W, int ldw, float* Y
   static std::once_flag once;
   std::call_once(once, [] { openblas_set_num_threads(1); });
   const int T = omp_in_parallel() ? 1 : omp_get_max_threads();
-  const Grid g = double(M) * N * K < kSerialMacs ? Grid{} : choose_grid(T, M, N);
+  const Grid g = choose_grid(T, M, N);  // one thread: 1 x 1
   if (g.tm * g.tn == 1) return call(X, ldx, W, ldw, Y, ldy, M, N, K, beta);
 #pragma omp parallel for schedule(static) num_threads(g.tm * g.tn)
   for (int t = 0; t < g.tm * g.tn; ++t) {

@@ -30,6 +30,9 @@ constexpr int kMaxMeasuredRows = 512;
 // the cost of waking the threads do not decide between two libraries.
 constexpr double kTrialSeconds = 2e-3;
 constexpr int kRounds = 2;
+constexpr double kClearlyFaster = 1.05;
+// Part of the machine key: a table measured under other rules is measured again.
+constexpr const char* kTableRules = "rules 2 (serial below 2^24 MACs)";
 
 std::string cpu_model() {
   std::ifstream f("/proc/cpuinfo");
@@ -49,12 +52,6 @@ std::string hex_hash(const std::string& s) {
   char b[17];
   std::snprintf(b, sizeof b, "%016llx", static_cast<unsigned long long>(h));
   return b;
-}
-
-int round_up_pow2(int m) {
-  int p = 1;
-  while (p < m && p < (1 << 30)) p <<= 1;
-  return p;
 }
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
@@ -93,6 +90,7 @@ std::string GemmTable::machine_key() {
   std::ostringstream k;
   k << cpu_model() << "; " << isa_name(cpu_isa()) << "; " << omp_get_max_threads() << " threads";
   for (GemmBackend b : kAllGemmBackends) k << "; " << gemm_backend_version(b);
+  k << "; " << kTableRules;
   return k.str();
 }
 
@@ -109,7 +107,7 @@ std::string GemmTable::default_path(const std::string& machine) {
 
 std::string GemmTable::shape_key(int M, int N, int K) {
   char b[48];
-  std::snprintf(b, sizeof b, "m%d_n%d_k%d", round_up_pow2(M), N, K);
+  std::snprintf(b, sizeof b, "m%d_n%d_k%d", gemm_row_class(M), N, K);
   return b;
 }
 
@@ -150,8 +148,10 @@ bool GemmTable::load_locked() {
     if (j.at("machine").get<std::string>() != machine_) return false;
     for (const auto& [key, e] : j.at("shapes").items()) {
       GemmMeasure m;
-      if (!gemm_backend_from_name(e.at("backend").get<std::string>(), m.best) ||
-          !gemm_backend_available(m.best))
+      int M = 0, N = 0, K = 0;
+      if (std::sscanf(key.c_str(), "m%d_n%d_k%d", &M, &N, &K) != 3 ||
+          !gemm_backend_from_name(e.at("backend").get<std::string>(), m.best) ||
+          !gemm_backend_runs(m.best, gemm_runs_serial(M, N, K)))
         continue;  // measured again
       m.gflops = e.at("gflops").get<std::map<std::string, double>>();
       m.measured_m = e.at("measured_m").get<int>();
@@ -192,19 +192,21 @@ void GemmTable::save_locked() const {
 
 GemmMeasure GemmTable::measure(int M, int N, int K) const {
   GemmMeasure r;
-  const int m = std::min(round_up_pow2(M), kMaxMeasuredRows);
+  const int m = std::min(gemm_row_class(M), kMaxMeasuredRows);
   r.measured_m = m;
   const std::vector<float> X = uniform_floats(size_t(m) * K, 1), W = uniform_floats(size_t(N) * K, 2);
   std::vector<float> Y(size_t(m) * N);
   std::vector<GemmBackend> cands;
+  // The mode of the real shape, whatever the rows measured.
+  const bool serial = gemm_runs_serial(M, N, K);
   for (GemmBackend b : kAllGemmBackends)
-    if (gemm_backend_available(b)) cands.push_back(b);
+    if (gemm_backend_runs(b, serial)) cands.push_back(b);
   std::vector<int> reps(cands.size(), 1);
   std::vector<double> best(cands.size(), 1e300);
   // A first call each (libraries open, kernels compile), which also sizes the trials.
   for (size_t i = 0; i < cands.size(); ++i) {
     const auto t0 = std::chrono::steady_clock::now();
-    gemm_nt_on(cands[i], X.data(), K, W.data(), K, Y.data(), N, m, N, K, 0.f);
+    gemm_nt_on(cands[i], serial, X.data(), K, W.data(), K, Y.data(), N, m, N, K, 0.f);
     reps[i] = std::clamp(int(kTrialSeconds / std::max(seconds_since(t0), 1e-7)), 1, 1000);
   }
   // Rounds in turn, so a change of load on the machine meets every library alike; the best
@@ -213,13 +215,15 @@ GemmMeasure GemmTable::measure(int M, int N, int K) const {
     for (size_t i = 0; i < cands.size(); ++i) {
       const auto t0 = std::chrono::steady_clock::now();
       for (int k = 0; k < reps[i]; ++k)
-        gemm_nt_on(cands[i], X.data(), K, W.data(), K, Y.data(), N, m, N, K, 0.f);
+        gemm_nt_on(cands[i], serial, X.data(), K, W.data(), K, Y.data(), N, m, N, K, 0.f);
       best[i] = std::min(best[i], seconds_since(t0) / reps[i]);
     }
+  // OpenBLAS (first) stays unless another is clearly faster: two libraries within the noise of
+  // a shared machine would otherwise trade places from one machine's table to the next.
   size_t win = 0;
   for (size_t i = 0; i < cands.size(); ++i) {
     r.gflops[gemm_backend_name(cands[i])] = 2.0 * m * N * K / best[i] * 1e-9;
-    if (best[i] < best[win]) win = i;
+    if (best[i] * kClearlyFaster < best[win]) win = i;
   }
   r.best = cands[win];
   return r;

@@ -58,9 +58,15 @@ check(len(t["shapes"]) >= 4, f"one entry per product shape: {sorted(t['shapes'])
 libs = set()
 for key, e in t["shapes"].items():
     libs |= set(e["gflops"])
-    check(e["backend"] in e["gflops"] and e["gflops"][e["backend"]] == max(e["gflops"].values()),
-          f"{key}: the pick ({e['backend']}) is the fastest measured")
+    # The fastest, or within the 5 % by which another must beat the one before it in the list
+    # (OpenBLAS first) to take its place (model/ref/gemm_table.cpp).
+    g = e["gflops"]
+    check(e["backend"] in g and g[e["backend"]] * 1.05 >= max(g.values()),
+          f"{key}: the pick ({e['backend']}) is the fastest measured, within 5 %")
 check({"openblas", "onednn", "eigen"} <= libs, f"the libraries measured: {sorted(libs)}")
+small = [k for k, e in t["shapes"].items() if "blis" not in e["gflops"]]
+check(all(len(t["shapes"][k]["gflops"]) == len(libs) - 1 for k in small) if "blis" in libs else True,
+      f"small products (one thread) are measured without BLIS: {small[:4]}")
 
 p = subprocess.run([BIN, "devices"], capture_output=True, text=True, env=env_with(), timeout=600)
 print(p.stdout[-3000:])
