@@ -98,7 +98,10 @@ void attention(const float* Q, int ldq, const float* K, int ldk, const float* V,
   if (batch <= 0 || heads <= 0 || Lq <= 0 || dh <= 0) return;
   const int jobs = batch * heads;
   // One (sequence, head) per job; Eigen's own threading stays off inside the parallel region.
-#pragma omp parallel for schedule(dynamic) if (jobs > 1 && int64_t(Lq) * Lk * dh > 4096)
+  // Threads only for a million multiply-adds or more: the decoder's (64 jobs of 1 x 192 x 64)
+  // take ~0.2 ms on one thread, and a parallel region on a busy machine can wait out a
+  // scheduler slice (4-8 ms; see gemm_backends.h).
+#pragma omp parallel for schedule(dynamic) if (jobs > 1 && int64_t(jobs) * Lq * Lk * dh >= (1 << 20))
   for (int job = 0; job < jobs; ++job) {
     const int s = job / heads, h = job % heads;
     MapS o(O + int64_t(s) * Lq * ldo + int64_t(h) * dh, Lq, dh, StrideO(ldo));
