@@ -17,7 +17,9 @@ Slice Slice::sub(VkDeviceSize byte_offset, VkDeviceSize bytes) const {
 Block::Block(const Context& ctx, VkDeviceSize size, bool host_visible) : ctx_(ctx), size_(size) {
   VkBufferCreateInfo bi{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
   bi.size = size;
-  bi.usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_SRC_BIT |
+  // Texel-buffer use lets a kernel read a buffer through a view (recorder.h: in_texels).
+  bi.usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT |
+             VK_BUFFER_USAGE_TRANSFER_SRC_BIT |
              VK_BUFFER_USAGE_TRANSFER_DST_BIT;
   bi.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
   HVK_CHECK(vkCreateBuffer(ctx.device(), &bi, nullptr, &buffer_));

@@ -84,9 +84,9 @@ void PipelineCache::save() const {
 
 const Pipeline& PipelineCache::get(const std::string& name, std::span<const uint32_t> spirv,
                                    uint32_t bindings, uint32_t push_bytes,
-                                   std::span<const uint32_t> spec) {
+                                   std::span<const uint32_t> spec, uint32_t texel_mask) {
   std::vector<uint32_t> spec_v(spec.begin(), spec.end());
-  auto key = std::make_tuple(name, spec_v, bindings, push_bytes);
+  auto key = std::make_tuple(name, spec_v, bindings, push_bytes, texel_mask);
   if (auto it = pipelines_.find(key); it != pipelines_.end()) return *it->second;
   if (push_bytes > ctx_.limits().maxPushConstantsSize)
     throw Error("shader " + name + " needs " + std::to_string(push_bytes) +
@@ -97,9 +97,12 @@ const Pipeline& PipelineCache::get(const std::string& name, std::span<const uint
   p->name = name;
   p->bindings = bindings;
   p->push_bytes = push_bytes;
+  p->texel_mask = texel_mask;
   std::vector<VkDescriptorSetLayoutBinding> b(bindings);
   for (uint32_t i = 0; i < bindings; ++i)
-    b[i] = {i, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr};
+    b[i] = {i, (texel_mask >> i & 1) ? VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER
+                                     : VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,
+            1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr};
   VkDescriptorSetLayoutCreateInfo dl{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
   dl.bindingCount = bindings;
   dl.pBindings = b.data();

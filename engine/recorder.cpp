@@ -7,6 +7,7 @@ namespace hvk {
 namespace {
 constexpr uint32_t kSetsPerPool = 512;
 constexpr uint32_t kBindingsPerSet = 8;  // pool sizing only; a set may use fewer or more
+constexpr uint32_t kTexelBindingsPerSet = 2;
 
 template <class R>
 bool overlaps(VkBuffer b, VkDeviceSize lo, VkDeviceSize hi, const std::vector<R>& ranges) {
@@ -21,6 +22,7 @@ Recorder::Recorder(const Context& ctx) : ctx_(ctx) {
 }
 
 Recorder::~Recorder() {
+  destroy_views();
   for (VkDescriptorPool p : set_pools_) vkDestroyDescriptorPool(ctx_.device(), p, nullptr);
   if (queries_) vkDestroyQueryPool(ctx_.device(), queries_, nullptr);
   vkDestroyCommandPool(ctx_.device(), pool_, nullptr);
@@ -30,6 +32,7 @@ void Recorder::begin() {
   if (recording_) throw Error("Recorder::begin while recording");
   HVK_CHECK(vkResetCommandBuffer(cmd_, 0));
   for (VkDescriptorPool p : set_pools_) HVK_CHECK(vkResetDescriptorPool(ctx_.device(), p, 0));
+  destroy_views();
   set_pool_ = 0;
   sets_in_pool_ = 0;
   pending_reads_.clear();
@@ -90,11 +93,13 @@ VkDescriptorSet Recorder::allocate_set(const Pipeline& p) {
     sets_in_pool_ = 0;
   }
   if (set_pool_ == set_pools_.size()) {
-    VkDescriptorPoolSize size{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, kSetsPerPool * kBindingsPerSet};
+    const VkDescriptorPoolSize sizes[2] = {
+        {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, kSetsPerPool * kBindingsPerSet},
+        {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, kSetsPerPool * kTexelBindingsPerSet}};
     VkDescriptorPoolCreateInfo ci{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
     ci.maxSets = kSetsPerPool;
-    ci.poolSizeCount = 1;
-    ci.pPoolSizes = &size;
+    ci.poolSizeCount = 2;
+    ci.pPoolSizes = sizes;
     VkDescriptorPool pool;
     HVK_CHECK(vkCreateDescriptorPool(ctx_.device(), &ci, nullptr, &pool));
     set_pools_.push_back(pool);
@@ -113,6 +118,38 @@ VkDescriptorSet Recorder::allocate_set(const Pipeline& p) {
   HVK_CHECK(r);
   ++sets_in_pool_;
   return set;
+}
+
+void Recorder::destroy_views() {
+  for (VkBufferView v : views_) vkDestroyBufferView(ctx_.device(), v, nullptr);
+  views_.clear();
+}
+
+VkBufferView Recorder::texel_view(const Pipeline& p, const Binding& b) {
+  const VkDeviceSize texel = b.texels == VK_FORMAT_R32G32B32A32_SFLOAT   ? 16
+                             : b.texels == VK_FORMAT_R16G16B16A16_SFLOAT ? 8
+                                                                          : 0;
+  if (!texel) throw Error("shader " + p.name + ": texel buffers of format " +
+                          std::to_string(int(b.texels)) + " are not supported here");
+  const auto& lim = ctx_.limits();
+  if (b.slice.offset % lim.minTexelBufferOffsetAlignment)
+    throw Error("shader " + p.name + ": texel buffer at offset " + std::to_string(b.slice.offset) +
+                ", the device needs a multiple of " +
+                std::to_string(lim.minTexelBufferOffsetAlignment));
+  // Whole texels only (the view's range must be a multiple of one).
+  const VkDeviceSize range = b.slice.size / texel * texel;
+  if (range == 0 || range / texel > lim.maxTexelBufferElements)
+    throw Error("shader " + p.name + ": a texel buffer of " + std::to_string(range / texel) +
+                " texels, the device allows 1 to " + std::to_string(lim.maxTexelBufferElements));
+  VkBufferViewCreateInfo ci{VK_STRUCTURE_TYPE_BUFFER_VIEW_CREATE_INFO};
+  ci.buffer = b.slice.buffer;
+  ci.format = b.texels;
+  ci.offset = b.slice.offset;
+  ci.range = range;
+  VkBufferView v;
+  HVK_CHECK(vkCreateBufferView(ctx_.device(), &ci, nullptr, &v));
+  views_.push_back(v);
+  return v;
 }
 
 void Recorder::stamp(const char* label) {
@@ -142,21 +179,36 @@ void Recorder::dispatch(const Pipeline& p, const std::vector<Binding>& bindings,
     throw Error("shader " + p.name + ": dispatch of " + std::to_string(gx) + "x" +
                 std::to_string(gy) + "x" + std::to_string(gz) + " workgroups exceeds the device limit");
   if (gx == 0 || gy == 0 || gz == 0) return;
-  for (const Binding& b : bindings)
+  for (size_t i = 0; i < bindings.size(); ++i) {
+    const Binding& b = bindings[i];
     if (!b.slice) throw Error("shader " + p.name + ": a binding has no buffer");
+    if ((p.texel_mask >> i & 1) != (b.texels != VK_FORMAT_UNDEFINED))
+      throw Error("shader " + p.name + ": binding " + std::to_string(i) + " is " +
+                  ((p.texel_mask >> i & 1) ? "a texel buffer" : "a storage buffer") +
+                  ", given as " + (b.texels != VK_FORMAT_UNDEFINED ? "texels" : "a storage buffer"));
+    if (b.texels != VK_FORMAT_UNDEFINED && b.write)
+      throw Error("shader " + p.name + ": texel buffers are read-only");
+  }
   access(bindings);
 
   VkDescriptorSet set = allocate_set(p);
   std::vector<VkDescriptorBufferInfo> infos(bindings.size());
+  std::vector<VkBufferView> views(bindings.size());
   std::vector<VkWriteDescriptorSet> writes(bindings.size());
   for (size_t i = 0; i < bindings.size(); ++i) {
-    infos[i] = {bindings[i].slice.buffer, bindings[i].slice.offset, bindings[i].slice.size};
     writes[i] = {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
     writes[i].dstSet = set;
     writes[i].dstBinding = static_cast<uint32_t>(i);
     writes[i].descriptorCount = 1;
-    writes[i].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
-    writes[i].pBufferInfo = &infos[i];
+    if (bindings[i].texels != VK_FORMAT_UNDEFINED) {
+      views[i] = texel_view(p, bindings[i]);
+      writes[i].descriptorType = VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER;
+      writes[i].pTexelBufferView = &views[i];
+    } else {
+      infos[i] = {bindings[i].slice.buffer, bindings[i].slice.offset, bindings[i].slice.size};
+      writes[i].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+      writes[i].pBufferInfo = &infos[i];
+    }
   }
   vkUpdateDescriptorSets(ctx_.device(), static_cast<uint32_t>(writes.size()), writes.data(), 0,
                          nullptr);

@@ -16,9 +16,15 @@ namespace hvk {
 struct Binding {
   Slice slice;
   bool write = false;
+  // A uniform texel buffer of this format (the pipeline's texel_mask says which bindings are);
+  // VK_FORMAT_UNDEFINED: a storage buffer.
+  VkFormat texels = VK_FORMAT_UNDEFINED;
 };
 inline Binding in(const Slice& s) { return {s, false}; }
 inline Binding out(const Slice& s) { return {s, true}; }
+// Read as texels of `format` (e.g. VK_FORMAT_R32G32B32A32_SFLOAT: one vec4 per 16 bytes); the
+// slice's offset must be a multiple of minTexelBufferOffsetAlignment.
+inline Binding in_texels(const Slice& s, VkFormat format) { return {s, false, format}; }
 
 struct DispatchTiming {
   std::string label;
@@ -59,12 +65,15 @@ class Recorder {
   void access(const std::vector<Binding>& reads_writes);
   void barrier();
   VkDescriptorSet allocate_set(const Pipeline& p);
+  VkBufferView texel_view(const Pipeline& p, const Binding& b);
+  void destroy_views();
   void stamp(const char* label);
 
   const Context& ctx_;
   VkCommandPool pool_ = VK_NULL_HANDLE;
   VkCommandBuffer cmd_ = VK_NULL_HANDLE;
   std::vector<VkDescriptorPool> set_pools_;
+  std::vector<VkBufferView> views_;  // live until the next begin(): the submission has waited
   size_t set_pool_ = 0;
   uint32_t sets_in_pool_ = 0;
   std::vector<Range> pending_reads_, pending_writes_;

@@ -14,9 +14,11 @@ layout(constant_id = 1) const uint DH4 = 16;  // head dimension / 4
 layout(constant_id = 2) const uint TQ = 1;    // query rows per invocation
 const uint CH = 8;
 
-layout(std430, binding = 0) readonly buffer QB { vec4 Q[]; };
-layout(std430, binding = 1) readonly buffer KB { vec4 K[]; };
-layout(std430, binding = 2) readonly buffer VB { vec4 V[]; };
+// Q, K and V are texel buffers (model/ops/attention.cpp binds them with in_texels): lavapipe
+// gathers texel fetches where it loads storage buffers lane by lane (engine/pipeline.h).
+layout(binding = 0) uniform samplerBuffer Q;
+layout(binding = 1) uniform samplerBuffer K;
+layout(binding = 2) uniform samplerBuffer V;
 layout(std430, binding = 3) writeonly buffer OB { vec4 O[]; };
 layout(push_constant) uniform P {
   uint batch, heads, Lq, Lk, dh;
@@ -42,7 +44,7 @@ void main() {
     // Rows past the end repeat the last one and are not written.
     const uint qb = (p.q_off + (s * p.Lq + min(i0 + i, p.Lq - 1)) * p.ldq + h * p.dh) / 4;
     for (uint d = 0; d < DH4; ++d) {
-      q[i][d] = Q[qb + d] * p.scale;
+      q[i][d] = texelFetch(Q, int(qb + d)) * p.scale;
       acc[i][d] = vec4(0.0);
     }
     mx[i] = -3.402823466e38;
@@ -58,7 +60,7 @@ void main() {
       vec4 a[TQ];
       for (uint i = 0; i < TQ; ++i) a[i] = vec4(0.0);
       for (uint d = 0; d < DH4; ++d) {
-        const vec4 k = K[kr + d];
+        const vec4 k = texelFetch(K, int(kr + d));
         for (uint i = 0; i < TQ; ++i) a[i] = fma(q[i][d], k, a[i]);
       }
       for (uint i = 0; i < TQ; ++i) {
@@ -80,7 +82,7 @@ void main() {
         sum[i] += w[i];
       }
       for (uint d = 0; d < DH4; ++d) {
-        const vec4 v = V[vr + d];
+        const vec4 v = texelFetch(V, int(vr + d));
         for (uint i = 0; i < TQ; ++i) acc[i][d] = fma(vec4(w[i]), v, acc[i][d]);
       }
     }

@@ -17,9 +17,11 @@ layout(local_size_x_id = 0) in;
 // of CPU time, where NV = 32 took 10 s and NV = 256 3 s (measured, shader cache off).
 layout(constant_id = 1) const uint NV = 64;
 layout(constant_id = 2) const uint RPW = 16;  // rows per workgroup
-layout(std430, binding = 0) readonly buffer XB { vec4 X[]; };
-layout(std430, binding = 1) readonly buffer GB { vec4 gamma[]; };
-layout(std430, binding = 2) readonly buffer BB { vec4 beta[]; };
+// X, gamma and beta are texel buffers (model/ops/layernorm.cpp binds them with in_texels):
+// lavapipe gathers texel fetches where it loads storage buffers lane by lane (engine/pipeline.h).
+layout(binding = 0) uniform samplerBuffer X;
+layout(binding = 1) uniform samplerBuffer gamma;
+layout(binding = 2) uniform samplerBuffer beta;
 layout(std430, binding = 3) writeonly buffer YB { vec4 Y[]; };
 layout(push_constant) uniform P { uint rows, cols; float eps; uint x_off, y_off, ldx, ldy; } p;
 
@@ -31,8 +33,8 @@ void main() {
   vec4 g[NV], b[NV];
   for (uint k = 0; k < nv; ++k) {
     uint q = t + k * lx;
-    g[k] = q < c4 ? gamma[q] : vec4(0.0);
-    b[k] = q < c4 ? beta[q] : vec4(0.0);
+    g[k] = q < c4 ? texelFetch(gamma, int(q)) : vec4(0.0);
+    b[k] = q < c4 ? texelFetch(beta, int(q)) : vec4(0.0);
   }
   const uint r1 = min(r0 + RPW, p.rows);
   for (uint r = r0; r < r1; ++r) {
@@ -41,7 +43,7 @@ void main() {
     vec4 s = vec4(0.0);
     for (uint k = 0; k < nv; ++k) {
       uint q = t + k * lx;
-      x[k] = q < c4 ? X[xb + q] : vec4(0.0);
+      x[k] = q < c4 ? texelFetch(X, int(xb + q)) : vec4(0.0);
       s += x[k];
     }
     const float mean = subgroupAdd((s.x + s.y) + (s.z + s.w)) / float(p.cols);

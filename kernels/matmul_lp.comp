@@ -1,9 +1,9 @@
 #version 450
-// Y = act(X·Wᵀ + b) + R for CPU Vulkan devices (lavapipe), same bindings and push constants as
-// matmul.comp. Lavapipe runs LANES consecutive invocations along x as one SIMD vector and turns
-// every storage-buffer load into a lane-by-lane loop, whatever the addresses; the loop's cost is
-// per lane and per load instruction far more than per component, so here every load is a vec4
-// along K (fp16: uvec2 = 4 halves), and each invocation keeps a TM×TN block of sums so that one
+// Y = act(X·Wᵀ + b) + R for CPU Vulkan devices (lavapipe), same push constants as matmul.comp
+// (X and W as texel buffers, below). Lavapipe runs LANES consecutive invocations along x as one
+// SIMD vector; a load's cost is per lane and per load instruction far more than per component,
+// so here every load is a vec4 along K (fp16: 4 halves), and each invocation keeps a TM×TN block
+// of sums so that one
 // step of 4 k costs TM + TN loads for 4·TM·TN FMAs. (Subgroup broadcasts of a shared X chunk,
 // measured, cost more than the loads they save.) Requires K, ldx and x_off multiples of 4,
 // checked by model/ops/matmul.cpp; the K % 4 == 0 rule also keeps every W row 4-aligned.
@@ -17,12 +17,11 @@ layout(constant_id = 4) const bool HAS_BIAS = false;
 layout(constant_id = 5) const int ACT = 0;  // 0 none, 1 exact GELU
 layout(constant_id = 6) const bool HAS_RES = false;
 
-layout(std430, binding = 0) readonly buffer XB { vec4 X4[]; };
-#ifdef WEIGHT_F16
-layout(std430, binding = 1) readonly buffer WB { uvec2 W4[]; };  // 4 halves
-#else
-layout(std430, binding = 1) readonly buffer WB { vec4 W4[]; };
-#endif
+// X and W are read as texel buffers (model/ops/matmul.cpp binds them with in_texels): lavapipe
+// gathers a texel fetch at per-lane addresses in one go where it loads a storage buffer lane by
+// lane, ~10x the cost (engine/pipeline.h). fp16 weights are RGBA16F texels: the fetch converts.
+layout(binding = 0) uniform samplerBuffer X4;
+layout(binding = 1) uniform samplerBuffer W4;
 layout(std430, binding = 2) readonly buffer BB { float bias[]; };
 layout(std430, binding = 3) readonly buffer RB { float R[]; };
 layout(std430, binding = 4) writeonly buffer YB { float Y[]; };
@@ -33,14 +32,7 @@ layout(push_constant) uniform P {
   uint ldx, ldy;
 } p;
 
-vec4 w4_at(uint q) {
-#ifdef WEIGHT_F16
-  uvec2 u = W4[q];
-  return vec4(unpackHalf2x16(u.x), unpackHalf2x16(u.y));
-#else
-  return W4[q];
-#endif
-}
+vec4 w4_at(uint q) { return texelFetch(W4, int(q)); }
 
 void main() {
   uint n0 = (gl_WorkGroupID.x * gl_WorkGroupSize.x) * TN + gl_LocalInvocationID.x;
@@ -61,7 +53,7 @@ void main() {
   const uint K4 = p.K >> 2;
   for (uint k = 0; k < K4; ++k) {
     vec4 xv[TM];
-    for (int i = 0; i < TM; ++i) xv[i] = X4[xr[i] + k];
+    for (int i = 0; i < TM; ++i) xv[i] = texelFetch(X4, int(xr[i] + k));
     for (int j = 0; j < TN; ++j) {
       vec4 wv = w4_at(wr[j] + k);
       for (int i = 0; i < TM; ++i)

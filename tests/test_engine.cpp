@@ -80,6 +80,49 @@ TEST(Engine, BarriersOnlyWhereAHazardIs) {
   EXPECT_EQ(std::vector<float>(halves.begin() + 256, halves.end()), std::vector<float>(256, 2.f));
 }
 
+// Texel-buffer bindings (engine/pipeline.h texel_mask, recorder.h in_texels): a binding of the
+// other kind, a misaligned view or a written texel buffer is refused with the reason.
+TEST(Engine, TexelBindingsAreChecked) {
+  ops::Device d(vk());
+  const std::vector<float> v(64, 1.f);
+  auto x = d.upload(v), w = d.upload(v), y = d.upload(v);
+  constexpr VkFormat kVec4 = VK_FORMAT_R32G32B32A32_SFLOAT;
+  const hvk::Pipeline& p = d.gpu().pipeline("matmul_lp", 5, 36, {8, 1, 1, 1, 0, 0, 0}, 0b11u);
+  EXPECT_EQ(p.texel_mask, 0b11u);
+  const uint32_t push[9] = {1, 4, 16, 0, 0, 0, 0, 16, 4};  // M, N, K, offsets, ldx, ldy
+  auto error = [&](std::initializer_list<hvk::Binding> b) {
+    try {
+      d.rec().dispatch(p, b, push, sizeof(push), 1);
+    } catch (const hvk::Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("<no error>");
+  };
+  d.rec().begin();
+  EXPECT_NE(error({hvk::in(x), hvk::in_texels(w, kVec4), hvk::in(y), hvk::in(y), hvk::out(y)})
+                .find("binding 0 is a texel buffer, given as a storage buffer"),
+            std::string::npos);
+  EXPECT_NE(error({hvk::in_texels(x, kVec4), hvk::in_texels(w, kVec4), hvk::in_texels(y, kVec4),
+                   hvk::in(y), hvk::out(y)})
+                .find("binding 2 is a storage buffer, given as texels"),
+            std::string::npos);
+  EXPECT_NE(error({hvk::in_texels(x.sub(4, 128), kVec4), hvk::in_texels(w, kVec4), hvk::in(y),
+                   hvk::in(y), hvk::out(y)})
+                .find("texel buffer at offset"),
+            std::string::npos);
+  EXPECT_FALSE(d.gpu().texels_fit(x.sub(4, 128), 16));
+  EXPECT_TRUE(d.gpu().texels_fit(x, 16));
+  // A well-formed dispatch records and runs: one row of Y = X·Wᵀ over K = 16 ones is 16, the
+  // rest of Y stays as it was.
+  EXPECT_EQ(error({hvk::in_texels(x, kVec4), hvk::in_texels(w, kVec4), hvk::in(y), hvk::in(y),
+                   hvk::out(y)}),
+            "<no error>");
+  d.rec().submit();
+  std::vector<float> want(16, 1.f);
+  std::fill(want.begin(), want.begin() + 4, 16.f);
+  EXPECT_EQ(d.download(y, 16), want);
+}
+
 TEST(Engine, PipelineCacheReusesAndPersists) {
   const auto path = std::filesystem::temp_directory_path() / ("haptic_pc_" + std::to_string(getpid()));
   std::filesystem::remove(path);

@@ -32,7 +32,8 @@ void attention(Gpu& g, const Attention& a, const char* label) {
   // (kernels/attention_rows.comp), where every offset and stride allows vec4s.
   const bool vec4s = a.dh % 4 == 0 && push.ldq % 4 == 0 && push.ldk % 4 == 0 &&
                      push.ldv % 4 == 0 && push.ldo % 4 == 0 && a.q_off % 4 == 0 &&
-                     a.k_off % 4 == 0 && a.v_off % 4 == 0 && a.o_off % 4 == 0;
+                     a.k_off % 4 == 0 && a.v_off % 4 == 0 && a.o_off % 4 == 0 &&
+                     g.texels_fit(a.q, 16) && g.texels_fit(a.k, 16) && g.texels_fit(a.v, 16);
   // HAPTIC_ATTENTION_KERNEL=generic|rows forces one, for benchmarks comparing them.
   const char* force = std::getenv("HAPTIC_ATTENTION_KERNEL");
   // Unforced: what the device's self-check let through, where it ran.
@@ -43,12 +44,16 @@ void attention(Gpu& g, const Attention& a, const char* label) {
     // window (16 heads, 192 queries and keys, d80; % of the FMA-peak shader): 1: 1.3, 4: 4.7,
     // 8: 10, 12: 11, 16: 14, 24: 13 (the register blocks spill). The decoder's 8 frames
     // (8 queries, 8 keys): 4: 7.9, 8: 5.6 (too few invocations left for the threads).
+    // With Q, K and V read as texels (one run, 4 ViT images, lavapipe peak 84-86 GFLOP/s):
+    // 16: 30 %, 8: 19 %, 4: 17 %; the decoder's 1-query cross-attention 3.6 % (1-2.2 % before).
     const uint32_t tq = a.Lq >= 64 ? 16 : uint32_t(std::min(a.Lq, 4));
     const uint64_t blocks = (uint64_t(a.Lq) + tq - 1) / tq;
+    // Q, K and V as texel buffers (kernels/attention_rows.comp).
+    constexpr VkFormat kVec4 = VK_FORMAT_R32G32B32A32_SFLOAT;
     const hvk::Pipeline& p =
-        g.pipeline("attention_rows", 4, sizeof(AttnPush), {8u, uint32_t(a.dh / 4), tq});
-    g.dispatch_1d(p, {hvk::in(a.q), hvk::in(a.k), hvk::in(a.v), hvk::out(a.o)}, &push,
-                  sizeof(push), uint64_t(a.batch) * a.heads * blocks, 8, label);
+        g.pipeline("attention_rows", 4, sizeof(AttnPush), {8u, uint32_t(a.dh / 4), tq}, 0b0111u);
+    g.dispatch_1d(p, {hvk::in_texels(a.q, kVec4), hvk::in_texels(a.k, kVec4), hvk::in_texels(a.v, kVec4), hvk::out(a.o)},
+                  &push, sizeof(push), uint64_t(a.batch) * a.heads * blocks, 8, label);
     return;
   }
   // A workgroup per query row and head.

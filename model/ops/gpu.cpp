@@ -10,9 +10,15 @@ Gpu::Gpu(hvk::Context& c, hvk::PipelineCache& p, hvk::Recorder& r, hvk::Arena& s
     : ctx(c), pipes(p), rec(r), dummy(scratch.alloc(16)) {}
 
 const hvk::Pipeline& Gpu::pipeline(const char* shader, uint32_t bindings, uint32_t push_bytes,
-                                   std::initializer_list<uint32_t> spec) {
+                                   std::initializer_list<uint32_t> spec, uint32_t texel_mask) {
   return pipes.get(shader, kernels::get(shader).code(), bindings, push_bytes,
-                   std::span<const uint32_t>(spec.begin(), spec.size()));
+                   std::span<const uint32_t>(spec.begin(), spec.size()), texel_mask);
+}
+
+bool Gpu::texels_fit(const Slice& s, uint32_t texel_bytes) const {
+  const auto& lim = ctx.limits();
+  return s.offset % lim.minTexelBufferOffsetAlignment == 0 && s.size >= texel_bytes &&
+         s.size / texel_bytes <= lim.maxTexelBufferElements;
 }
 
 void Gpu::dispatch_1d(const hvk::Pipeline& p, std::initializer_list<hvk::Binding> b,

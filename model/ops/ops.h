@@ -23,8 +23,12 @@ class Gpu {
   hvk::Recorder& rec;
   // Bound where an optional input is absent (the shader's flag keeps it unread).
   Slice dummy;
+  // Whether a slice can be bound as texels of `texel_bytes` (hvk::in_texels): its offset on the
+  // device's texel alignment and its size within the device's texel count.
+  bool texels_fit(const Slice& s, uint32_t texel_bytes) const;
+  // texel_mask: the bindings the shader reads as texel buffers (hvk::Pipeline).
   const hvk::Pipeline& pipeline(const char* shader, uint32_t bindings, uint32_t push_bytes,
-                                std::initializer_list<uint32_t> spec);
+                                std::initializer_list<uint32_t> spec, uint32_t texel_mask = 0);
   // Workgroup counts for `n` invocations of `local` each, spread over x and y past the
   // 65535 limit of x.
   void dispatch_1d(const hvk::Pipeline& p, std::initializer_list<hvk::Binding> b, const void* push,
