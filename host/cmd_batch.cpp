@@ -48,8 +48,10 @@ const Command kBatch("batch", [](CLI::App& app) {
   auto o = std::make_shared<BatchCli>();
   c->add_option("--manifest", o->manifest,
                 "videos: text lines `video [boxes|-] [name] [fx fy cx cy]` or a JSON list of "
-                "{video, boxes?, name?, intrinsics?}; paths relative to the manifest's folder; a video "
-                "without boxes has its hands detected first (kept in DIR/<name>/inputs/)");
+                "{video, boxes?, name?, intrinsics?, camera_poses?, camera_poses_format?, camera_poses_match?, "
+                "camera_poses_t0?, camera_poses_scale?, camera_motion?} (the camera fields are `haptic run`'s "
+                "--camera-* options for that video, JSON only); paths relative to the manifest's folder; a "
+                "video without boxes has its hands detected first (kept in DIR/<name>/inputs/)");
   c->add_option("--weights", o->run.weights, "weights (.safetensors from `haptic convert`)");
   c->add_option("--out", o->run.out, "output folder: DIR/<name>/ per video, summary and failures")->required();
   c->add_option("--shard", o->shard, "I/N: this process takes manifest entries with index % N == I (0-based)");
@@ -63,6 +65,9 @@ const Command kBatch("batch", [](CLI::App& app) {
   c->add_flag("--merge", o->merge, "gather every shard's summary and failures in --out into summary.json "
                                    "and failures.json (with --manifest: also list videos not complete)");
   add_run_options(*c, o->run, false);
+  add_camera_motion_option(*c, o->run.camera,
+                           "for entries that give neither camera_poses nor camera_motion (an entry's own "
+                           "camera_motion wins; an entry with camera_poses keeps its poses): ");
   detect::add_detect_options(*c, o->run.detector, "--detector-model");
   c->callback([o] {
     namespace fs = std::filesystem;
@@ -100,6 +105,7 @@ const Command kBatch("batch", [](CLI::App& app) {
     BatchOptions bo;
     bo.run = to_run_options(r);
     bo.out = r.out;
+    bo.camera_motion = r.camera.motion;
     const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
     bo.jobs = o->jobs ? o->jobs : int(std::max(1u, cores / 2));
     const int T = r.window ? *r.window : m.net->config().dec.num_frames;

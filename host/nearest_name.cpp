@@ -33,12 +33,15 @@ size_t edit_distance(const std::string& a, const std::string& b) {
 std::string nearest_name(const std::string& name, const std::vector<std::string>& known) {
   const std::string x = lower(name);
   std::string best;
-  size_t best_d = std::max<size_t>(2, x.size() / 3) + 1;
+  const size_t reach = std::max<size_t>(2, x.size() / 3);  // the farthest a suggestion may be
+  size_t best_d = reach + 1;
   for (const std::string& k : known) {
     const std::string y = lower(k);
     size_t d = edit_distance(x, y);
-    // A name that is a prefix of a known one ("--vid" for "--video") is close whatever its length.
-    if (d >= best_d && y.size() > x.size() && x.size() >= 3 && y.compare(0, x.size(), x) == 0) d = best_d - 1;
+    // A name that is a prefix of a known one ("--vid" for "--video") is close whatever its length,
+    // but no closer than the reach: a nearer name still wins ("camera_pose" is "camera_poses",
+    // not "camera_poses_format").
+    if (d > reach && y.size() > x.size() && x.size() >= 3 && y.compare(0, x.size(), x) == 0) d = reach;
     if (d < best_d) best_d = d, best = k;
   }
   return best;

@@ -1,7 +1,6 @@
 #include "host/run_options.h"
 
 #include "host/backend_choice.h"
-#include "host/camera/camera_motion.h"
 #include "host/cli_checks.h"
 #include "host/file_hash.h"
 #include "model/mano/mano_model.h"
@@ -21,6 +20,14 @@ const char* const kRunFooter =
     "does. Filled-in frames are marked `interpolated` in <track>.npz/.json and drawn grey in "
     "overlay.mp4. Boxes smaller than 32 px get a warning (the network's crops are 256 px).";
 
+void add_camera_motion_option(CLI::App& c, CameraCli& o, const std::string& lead) {
+  c.add_option("--camera-motion", o.motion,
+               lead + "none (default: the camera is taken as still, world = camera) or estimate (its "
+               "rotation from the video's background, hands masked; translation stays zero; per-frame "
+               "inlier counts in summary.json camera.support)")
+      ->check(camera_motion_check());
+}
+
 void add_run_options(CLI::App& c, RunCli& o, bool inputs) {
   if (inputs) {
     c.add_option("--video", o.video, "video file (mp4, avi, mkv, ...) or folder of images (sorted by name)")->required();
@@ -33,34 +40,30 @@ void add_run_options(CLI::App& c, RunCli& o, bool inputs) {
     c.add_option("--out", o.out, "output folder; made whole at the end (a non-empty folder that holds no "
                                  "earlier run is refused unless --force)")
         ->required();
-    c.add_option("--camera-poses", o.camera_poses,
+    c.add_option("--camera-poses", o.camera.poses,
                  "the camera's pose per frame, the world frame of world_* outputs, in metres (default: none, "
                  "the identity: world = camera): TUM RGB-D text `t tx ty tz qx qy qz qw` (camera in the world), "
                  "COLMAP images.txt (world -> camera; NAME matched to the folder's image names, or by the "
                  "number in it, 1-based as ffmpeg writes frames), or JSON [4x4 world -> camera per frame, "
                  "null for a gap]; gaps are filled (slerp + linear) and marked in summary.json");
-    c.add_option("--camera-poses-format", o.camera_poses_format,
+    c.add_option("--camera-poses-format", o.camera.format,
                  "auto (default: .json -> json, images.txt or a COLMAP header -> colmap, else tum), tum, colmap, json")
-        ->check(CLI::IsMember({"auto", "tum", "colmap", "json"}));
-    c.add_option("--camera-poses-match", o.camera_poses_match,
+        ->check(pose_format_check());
+    c.add_option("--camera-poses-match", o.camera.match,
                  "TUM lines to frames: index (default: one line per frame, in order) or time (frame f at "
                  "t0 + f/fps, t0 from --camera-poses-t0 or the first timestamp; the nearest pose within "
                  "half a frame, other frames are gaps)")
-        ->check(CLI::IsMember({"index", "time"}));
-    c.add_option("--camera-poses-t0", o.camera_poses_t0,
+        ->check(pose_match_check());
+    c.add_option("--camera-poses-t0", o.camera.t0,
                  "with --camera-poses-match time: the TUM timestamp of the video's first frame (default: "
                  "the file's first timestamp; 0 when the times count from the video's start)")
-        ->check(finite_number(false, "a timestamp in seconds"));
-    c.add_option("--camera-poses-scale", o.camera_poses_scale,
+        ->check(pose_t0_check());
+    c.add_option("--camera-poses-scale", o.camera.scale,
                  "metres per unit of the pose file's translations (default 1: the file is in metres; a "
                  "COLMAP model's scale is arbitrary)")
-        ->check(finite_number(true, "metres per unit"));
-    c.add_option("--camera-motion", o.camera_motion,
-                 "without --camera-poses: none (default: the camera is taken as still, world = camera) or "
-                 "estimate (its rotation from the video's background, hands masked; translation stays zero; "
-                 "per-frame inlier counts in summary.json camera.support)")
-        ->check(CLI::IsMember({"none", "estimate"}))
-        ->excludes("--camera-poses");
+        ->check(pose_scale_check());
+    add_camera_motion_option(c, o.camera, "without --camera-poses: ");
+    c.get_option("--camera-motion")->excludes("--camera-poses");
     c.add_flag("--force", o.force, "replace a non-empty --out that holds no earlier run's outputs (default: refuse)");
   }
   c.add_option("--mano", o.mano, "hand model: MANO_RIGHT.pkl, or safetensors/npz with mano.* "
@@ -128,15 +131,7 @@ RunOptions to_run_options(const RunCli& o) {
   r.video_size = o.video_size;
   r.skip_bad_images = o.skip_bad_images;
   r.force = o.force;
-  r.camera.poses = o.camera_poses;
-  r.camera.file.format = o.camera_poses_format == "tum"      ? PoseFormat::Tum
-                         : o.camera_poses_format == "colmap" ? PoseFormat::Colmap
-                         : o.camera_poses_format == "json"   ? PoseFormat::Json
-                                                             : PoseFormat::Auto;
-  r.camera.file.tum_match = o.camera_poses_match == "time" ? TumMatch::Time : TumMatch::Index;
-  r.camera.file.scale = o.camera_poses_scale;
-  if (o.camera_motion == "estimate") r.camera.provider = estimated_camera_provider();
-  r.camera.file.tum_t0 = o.camera_poses_t0;
+  r.camera = to_camera_input(o.camera);
   return r;
 }
 

@@ -1,6 +1,7 @@
 #pragma once
 // The options `haptic run`, `haptic demo` and `haptic batch` share, and loading the model they
 // name.
+#include "host/camera/camera_options.h"
 #include "host/detect/detect_inputs.h"
 #include "host/run_pipeline.h"
 
@@ -23,11 +24,9 @@ struct RunCli {
   int video_size = 1280;
   bool quiet = false, no_videos = false, f16 = false, force = false, skip_bad_images = false;
   detect::DetectCli detector;  // without --boxes: the hand tracker's options
-  // --camera-poses (run only): the camera's per-frame poses, the world frame of the outputs.
-  std::string camera_poses, camera_poses_format = "auto", camera_poses_match = "index";
-  double camera_poses_scale = 1.0;
-  std::string camera_motion = "none";  // --camera-motion none|estimate
-  std::optional<double> camera_poses_t0;
+  // --camera-poses* and --camera-motion (run; batch has --camera-motion and the manifest's
+  // camera fields): the world frame of the outputs.
+  CameraCli camera;
 };
 
 // The gap rule and the defaults, for --help (README "Boxes, gaps and defaults" says the same).
@@ -36,6 +35,10 @@ extern const char* const kRunFooter;
 // Adds the options to `c`; `inputs` adds --video, --boxes, --weights and --out (run), which
 // the demo makes itself. Every option's help states its default.
 void add_run_options(CLI::App& c, RunCli& o, bool inputs);
+
+// --camera-motion none|estimate into o.motion (run: with the pose options; batch: the default of
+// the manifest's entries); `lead` starts its help.
+void add_camera_motion_option(CLI::App& c, CameraCli& o, const std::string& lead);
 
 // The command-line values checked (InputError naming the option: a non-finite or
 // non-positive focal length, a non-finite principal point, ...) and turned into options.

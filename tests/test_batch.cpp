@@ -2,6 +2,7 @@
 // field), shards that cover the manifest exactly once, the completion marker and the atomic
 // commit of a video's folder, and the property the batching rests on: grouping clips of
 // different videos into one network call gives every clip the bytes it gets alone.
+#include "host/batch/batch_runner.h"
 #include "host/batch/manifest.h"
 #include "host/batch/shard.h"
 #include "host/batch/video_dir.h"
@@ -146,6 +147,88 @@ TEST(BatchManifest, ErrorsNameTheLineAndField) {
   EXPECT_NE(json("[{\"video\": \"a\", \"boxes\": \"b\"},]").find("m.json: not valid JSON"), std::string::npos);
   EXPECT_NE(json("[3]").find("m.json: [0]: expected an object"), std::string::npos);
   EXPECT_NE(error_of([] { read_manifest("/nonexistent/m.txt"); }).find("/nonexistent/m.txt: cannot read"),
+            std::string::npos);
+}
+
+// The JSON-only camera fields: poses resolved like boxes, each value through `haptic run`'s own
+// check, every mistake one error naming the entry and the field.
+TEST(BatchManifest, CameraFields) {
+  const std::string text = R"([
+    {"video": "v1.mp4", "boxes": "b1.json", "camera_poses": "poses/v1.txt", "camera_poses_format": "tum",
+     "camera_poses_match": "time", "camera_poses_t0": 0, "camera_poses_scale": 0.5},
+    {"video": "v2.mp4", "camera_motion": "estimate"},
+    {"video": "v3.mp4", "camera_motion": "none"},
+    {"video": "v4.mp4", "camera_poses": "/abs/p.json"},
+    {"video": "v5.mp4"}
+  ])";
+  const auto m = parse_manifest(text, "m.json", "base");
+  ASSERT_EQ(m.size(), 5u);
+  EXPECT_EQ(m[0].camera.poses, "base/poses/v1.txt");
+  EXPECT_EQ(m[0].camera.format, "tum");
+  EXPECT_EQ(m[0].camera.match, "time");
+  ASSERT_TRUE(m[0].camera.t0.has_value());
+  EXPECT_EQ(*m[0].camera.t0, 0.0);
+  EXPECT_EQ(m[0].camera.scale, 0.5);
+  EXPECT_FALSE(m[0].camera_motion_given);
+  EXPECT_EQ(m[1].camera.motion, "estimate");
+  EXPECT_TRUE(m[1].camera_motion_given);
+  EXPECT_EQ(m[3].camera.poses, "/abs/p.json");
+  EXPECT_EQ(m[3].camera.format, "auto");
+
+  // The batch's --camera-motion reaches only entries that give neither poses nor a motion.
+  BatchOptions o;
+  o.camera_motion = "estimate";
+  EXPECT_EQ(describe_camera(entry_camera(m[0], o)), "poses: base/poses/v1.txt");
+  EXPECT_EQ(describe_camera(entry_camera(m[1], o)), "estimate");
+  EXPECT_EQ(describe_camera(entry_camera(m[2], o)), "none");
+  EXPECT_EQ(describe_camera(entry_camera(m[3], o)), "poses: /abs/p.json");
+  EXPECT_EQ(describe_camera(entry_camera(m[4], o)), "estimate");
+  o.camera_motion = "none";
+  EXPECT_EQ(describe_camera(entry_camera(m[4], o)), "none");
+  // Each entry's camera becomes the CameraInput `haptic run` makes of the same options.
+  const RunOptions r0 = entry_options(m[0], o, "out");
+  EXPECT_EQ(r0.camera.poses, "base/poses/v1.txt");
+  EXPECT_EQ(r0.camera.file.format, PoseFormat::Tum);
+  EXPECT_EQ(r0.camera.file.tum_match, TumMatch::Time);
+  EXPECT_EQ(r0.camera.file.scale, 0.5);
+  EXPECT_FALSE(r0.camera.provider);
+  EXPECT_TRUE(entry_options(m[1], o, "out").camera.provider);
+  EXPECT_TRUE(entry_options(m[4], o, "out").camera.poses.empty());
+
+  const auto json = [](const std::string& entry) {
+    return error_of([&] { parse_manifest("[{\"video\": \"a\"}, {\"video\": \"b\", " + entry + "}]", "m.json", ""); });
+  };
+  EXPECT_NE(json(R"("camera_pose": "p.json")").find("m.json: [1]: unknown field \"camera_pose\" (did you mean "
+                                                    "\"camera_poses\"?"),
+            std::string::npos);
+  EXPECT_NE(json(R"("camera_poses": "p", "camera_poses_format": "kitti")")
+                .find("m.json: [1]: \"camera_poses_format\": kitti not in {auto,tum,colmap,json}"),
+            std::string::npos);
+  EXPECT_NE(json(R"("camera_poses": "p", "camera_poses_match": "nearest")")
+                .find("m.json: [1]: \"camera_poses_match\": nearest not in {index,time}"),
+            std::string::npos);
+  EXPECT_NE(json(R"("camera_motion": "guess")").find("m.json: [1]: \"camera_motion\": guess not in {none,estimate}"),
+            std::string::npos);
+  for (const char* scale : {"0", "-2.5"})
+    EXPECT_NE(json(std::string(R"("camera_poses": "p", "camera_poses_scale": )") + scale)
+                  .find(std::string("m.json: [1]: \"camera_poses_scale\": expected a number > 0 (metres per unit), "
+                                    "got ") + scale),
+              std::string::npos)
+        << scale;
+  EXPECT_NE(json(R"("camera_poses": "p", "camera_poses_scale": "2")")
+                .find("m.json: [1]: \"camera_poses_scale\" must be a number"),
+            std::string::npos);
+  EXPECT_NE(json(R"("camera_poses": "p", "camera_poses_t0": null)").find("\"camera_poses_t0\" must be a number"),
+            std::string::npos);
+  EXPECT_NE(json(R"("camera_poses": 3)").find("m.json: [1]: \"camera_poses\" must be a non-empty string"),
+            std::string::npos);
+  EXPECT_NE(json(R"("camera_motion": true)").find("m.json: [1]: \"camera_motion\" must be a string"),
+            std::string::npos);
+  EXPECT_NE(json(R"("camera_poses_format": "tum")")
+                .find("m.json: [1]: \"camera_poses_format\" without \"camera_poses\""),
+            std::string::npos);
+  EXPECT_NE(json(R"("camera_poses": "p", "camera_motion": "estimate")")
+                .find("m.json: [1]: \"camera_poses\" and \"camera_motion\": \"estimate\" exclude each other"),
             std::string::npos);
 }
 

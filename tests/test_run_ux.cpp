@@ -61,6 +61,9 @@ TEST(NearestName, FindsCloseNamesOnly) {
   const std::vector<std::string> opts = {"--video", "--boxes", "--weights", "--out"};
   EXPECT_EQ(nearest_name("--vidoe", opts), "--video");
   EXPECT_EQ(nearest_name("--vid", opts), "--video");  // a prefix
+  // A prefix is no closer than a name one edit away, in either order.
+  EXPECT_EQ(nearest_name("camera_pose", {"camera_poses", "camera_poses_format"}), "camera_poses");
+  EXPECT_EQ(nearest_name("camera_pose", {"camera_poses_format", "camera_poses"}), "camera_poses");
   EXPECT_EQ(nearest_name("intrinsic", {"tracks", "intrinsics"}), "intrinsics");
   const std::string m = unknown_name_message("key", "intrinsic", {"tracks", "intrinsics"});
   EXPECT_NE(m.find("did you mean \"intrinsics\""), std::string::npos) << m;

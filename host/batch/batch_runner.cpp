@@ -62,11 +62,18 @@ std::string video_size(const std::string& path) {
 
 }  // namespace
 
+CameraCli entry_camera(const ManifestEntry& e, const BatchOptions& o) {
+  CameraCli c = e.camera;
+  if (!e.camera_motion_given && c.poses.empty()) c.motion = o.camera_motion;
+  return c;
+}
+
 RunOptions entry_options(const ManifestEntry& e, const BatchOptions& o, const std::string& out) {
   RunOptions r = o.run;
   r.video = e.video;
   r.boxes = e.boxes;
   r.out = out;
+  r.camera = to_camera_input(entry_camera(e, o));
   r.quiet = true;  // warnings are collected and reported through the batch's progress
   if (e.intrinsics.fx) r.intrinsics.fx = e.intrinsics.fx;
   if (e.intrinsics.fy) r.intrinsics.fy = e.intrinsics.fy;
@@ -95,6 +102,17 @@ nlohmann::json video_fingerprint(const ManifestEntry& e, const BatchOptions& o) 
   f["skip_bad_images"] = r.skip_bad_images;
   f["intrinsics"] = {opt(r.intrinsics.fx), opt(r.intrinsics.fy), opt(r.intrinsics.cx), opt(r.intrinsics.cy)};
   f["videos"] = r.videos;
+  // Only a video with a camera input has the key, so folders made before the camera fields
+  // existed (all without one) stay complete.
+  if (const CameraCli c = entry_camera(e, o); !c.poses.empty() || c.motion != "none") {
+    nlohmann::json cam = {{"motion", c.motion}};
+    if (!c.poses.empty()) {
+      cam.update({{"poses", c.poses}, {"format", c.format}, {"match", c.match}, {"scale", c.scale},
+                  {"t0", c.t0 ? nlohmann::json(*c.t0) : nlohmann::json()},
+                  {"poses_fnv1a64", fs::is_regular_file(c.poses, ec) ? file_hash_fnv1a64(c.poses) : "missing"}});
+    }
+    f["camera"] = cam;
+  }
   return f;
 }
 
@@ -106,7 +124,7 @@ BatchResult run_batch(const std::vector<ManifestEntry>& entries, const BatchOpti
   std::vector<std::shared_ptr<Job>> pending;
   std::vector<std::string> notes;
   for (const auto& e : entries) {
-    VideoRecord rec{e.name, e.video, e.boxes, e.where, "", "", 0, 0, 0};
+    VideoRecord rec{e.name, e.video, e.boxes, e.where, describe_camera(entry_camera(e, o)), "", "", 0, 0, 0};
     auto job = std::make_shared<Job>();
     job->record = res.videos.size();
     job->entry = e;

@@ -20,7 +20,10 @@
 namespace haptic {
 
 struct BatchOptions {
-  RunOptions run;  // shared by every video; video, boxes and out are set per video
+  RunOptions run;  // shared by every video; video, boxes, out and camera are set per video
+  // --camera-motion: the camera motion of entries that give neither camera_poses nor
+  // camera_motion (an entry's own camera_motion wins, and an entry's poses are its world frame).
+  std::string camera_motion = "none";
   std::string out;
   int jobs = 2;
   int max_clips = 8;  // clips (track windows) per network call
@@ -41,6 +44,7 @@ struct BatchOptions {
 
 struct VideoRecord {
   std::string name, video, boxes, where;
+  std::string camera;  // its camera source: "none", "poses: FILE" or "estimate" (describe_camera)
   std::string status;  // "done" (computed now), "complete" (earlier run), "failed"
   std::string error;
   int64_t frames = 0;
@@ -62,7 +66,12 @@ struct BatchResult {
 // boxes file's hash, the video's size) and every option that changes its files.
 nlohmann::json video_fingerprint(const ManifestEntry& e, const BatchOptions& o);
 
-// The per-video options: the shared ones, the entry's paths and intrinsics, `out`.
+// The camera options of an entry: its own fields, with the batch's --camera-motion for an
+// entry that gives neither poses nor a camera_motion of its own.
+CameraCli entry_camera(const ManifestEntry& e, const BatchOptions& o);
+
+// The per-video options: the shared ones, the entry's paths, intrinsics and camera (the
+// CameraInput `haptic run` makes of the same options), `out`.
 RunOptions entry_options(const ManifestEntry& e, const BatchOptions& o, const std::string& out);
 
 // Runs every entry that is not complete yet (all with force). A video's failure is recorded

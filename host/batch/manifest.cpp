@@ -6,6 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <cstdlib>
@@ -118,6 +119,49 @@ std::string json_string(const nlohmann::json& o, const char* key, const std::str
   return it->get<std::string>();
 }
 
+// A camera field's value through the command line's own check of it (a number as its JSON
+// text); InputError naming the entry and the field.
+void check_camera_value(const CLI::Validator& check, std::string text, const std::string& where, const char* key) {
+  if (std::string why = check(text); !why.empty()) throw InputError(where + ": \"" + key + "\": " + why);
+}
+
+std::string camera_word(const nlohmann::json& o, const char* key, const CLI::Validator& check,
+                        const std::string& where) {
+  const auto& v = o.at(key);
+  if (!v.is_string()) throw InputError(where + ": \"" + key + "\" must be a string");
+  check_camera_value(check, v.get<std::string>(), where, key);
+  return v.get<std::string>();
+}
+
+double camera_number(const nlohmann::json& o, const char* key, const CLI::Validator& check,
+                     const std::string& where) {
+  const auto& v = o.at(key);
+  if (!v.is_number()) throw InputError(where + ": \"" + key + "\" must be a number");
+  check_camera_value(check, v.dump(), where, key);
+  return v.get<double>();
+}
+
+// camera_poses (a path like boxes), its format, matching, t0 and scale, and camera_motion.
+void read_camera_fields(const nlohmann::json& o, const std::string& where, const std::string& base_dir,
+                        ManifestEntry& e) {
+  CameraCli& c = e.camera;
+  if (const std::string p = json_string(o, "camera_poses", where, false); !p.empty()) c.poses = resolve(p, base_dir);
+  for (const char* key : {"camera_poses_format", "camera_poses_match", "camera_poses_t0", "camera_poses_scale"})
+    if (o.contains(key) && c.poses.empty())
+      throw InputError(where + ": \"" + key + "\" without \"camera_poses\" (it describes that file)");
+  if (o.contains("camera_poses_format")) c.format = camera_word(o, "camera_poses_format", pose_format_check(), where);
+  if (o.contains("camera_poses_match")) c.match = camera_word(o, "camera_poses_match", pose_match_check(), where);
+  if (o.contains("camera_poses_t0")) c.t0 = camera_number(o, "camera_poses_t0", pose_t0_check(), where);
+  if (o.contains("camera_poses_scale")) c.scale = camera_number(o, "camera_poses_scale", pose_scale_check(), where);
+  if (o.contains("camera_motion")) {
+    c.motion = camera_word(o, "camera_motion", camera_motion_check(), where);
+    e.camera_motion_given = true;
+  }
+  if (!c.poses.empty() && c.motion == "estimate")
+    throw InputError(where + ": \"camera_poses\" and \"camera_motion\": \"estimate\" exclude each other "
+                     "(a video has one world frame: its pose file, or the rotation estimated from it)");
+}
+
 std::vector<ManifestEntry> parse_json(const std::string& text, const std::string& path,
                                       const std::string& base_dir) {
   nlohmann::json j;
@@ -132,9 +176,12 @@ std::vector<ManifestEntry> parse_json(const std::string& text, const std::string
     const std::string where = path + ": [" + std::to_string(i) + "]";
     const auto& o = j[i];
     if (!o.is_object()) throw InputError(where + ": expected an object {\"video\", \"boxes\", ...}");
+    static const std::vector<std::string> kFields = {
+        "video", "boxes", "name", "intrinsics", "camera_poses", "camera_poses_format", "camera_poses_match",
+        "camera_poses_t0", "camera_poses_scale", "camera_motion"};
     for (const auto& [key, v] : o.items())
-      if (key != "video" && key != "boxes" && key != "name" && key != "intrinsics")
-        throw InputError(where + ": " + unknown_name_message("field", key, {"video", "boxes", "name", "intrinsics"}));
+      if (std::find(kFields.begin(), kFields.end(), key) == kFields.end())
+        throw InputError(where + ": " + unknown_name_message("field", key, kFields));
     ManifestEntry e;
     e.where = where;
     e.video = resolve(json_string(o, "video", where, true), base_dir);
@@ -153,6 +200,7 @@ std::vector<ManifestEntry> parse_json(const std::string& text, const std::string
       }
       check_focal(e.intrinsics, where + ".intrinsics");
     }
+    read_camera_fields(o, where, base_dir, e);
     out.push_back(std::move(e));
   }
   return out;

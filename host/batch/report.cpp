@@ -64,7 +64,8 @@ nlohmann::json batch_summary(const BatchResult& r, const BatchContext& c) {
     done += v.status == "done";
     complete += v.status == "complete";
     failed += v.status == "failed";
-    nlohmann::json e = {{"name", v.name}, {"video", v.video}, {"boxes", v.boxes}, {"status", v.status}};
+    nlohmann::json e = {{"name", v.name}, {"video", v.video}, {"boxes", v.boxes}, {"camera", v.camera},
+                        {"status", v.status}};
     if (v.status == "done") e.update({{"frames", v.frames}, {"tracks", v.tracks}, {"seconds", v.seconds}});
     if (v.status == "failed") e["error"] = v.error;
     list.push_back(std::move(e));
@@ -87,7 +88,8 @@ nlohmann::json batch_failures(const BatchResult& r) {
   nlohmann::json f = nlohmann::json::array();
   for (const auto& v : r.videos)
     if (v.status == "failed")
-      f.push_back({{"name", v.name}, {"video", v.video}, {"boxes", v.boxes}, {"where", v.where}, {"error", v.error}});
+      f.push_back({{"name", v.name}, {"video", v.video}, {"boxes", v.boxes}, {"camera", v.camera},
+                   {"where", v.where}, {"error", v.error}});
   return f;
 }
 

@@ -3,10 +3,11 @@
 // summary.shard-I-of-N.json and failures.shard-I-of-N.json for a shard; `haptic batch --merge`
 // gathers the shard reports into summary.json and failures.json.
 //
-// failures.json: [{"name", "video", "boxes", "where" (manifest line), "error"}, ...]
+// failures.json: [{"name", "video", "boxes", "camera", "where" (manifest line), "error"}, ...]
 // summary.json: the shard, device and options; video counts (done now, complete from an earlier
 // run, failed); frames computed; wall seconds and thread-seconds per stage (decode, preprocess,
-// device, write) with the frames/s of each; one entry per video.
+// device, write) with the frames/s of each; one entry per video (its camera source among them:
+// "none", "poses: FILE" or "estimate").
 #include "host/batch/batch_runner.h"
 #include "host/batch/shard.h"
 
