@@ -128,6 +128,8 @@ void Recorder::destroy_views() {
 VkBufferView Recorder::texel_view(const Pipeline& p, const Binding& b) {
   const VkDeviceSize texel = b.texels == VK_FORMAT_R32G32B32A32_SFLOAT   ? 16
                              : b.texels == VK_FORMAT_R16G16B16A16_SFLOAT ? 8
+                             : b.texels == VK_FORMAT_R32_SFLOAT          ? 4
+                             : b.texels == VK_FORMAT_R16_SFLOAT          ? 2
                                                                           : 0;
   if (!texel) throw Error("shader " + p.name + ": texel buffers of format " +
                           std::to_string(int(b.texels)) + " are not supported here");

@@ -22,8 +22,9 @@ struct Binding {
 };
 inline Binding in(const Slice& s) { return {s, false}; }
 inline Binding out(const Slice& s) { return {s, true}; }
-// Read as texels of `format` (e.g. VK_FORMAT_R32G32B32A32_SFLOAT: one vec4 per 16 bytes); the
-// slice's offset must be a multiple of minTexelBufferOffsetAlignment.
+// Read as texels of `format` (R32G32B32A32_SFLOAT: one vec4 per 16 bytes; R16G16B16A16_SFLOAT,
+// R32_SFLOAT, R16_SFLOAT, formats every Vulkan device reads as texel buffers); the slice's offset
+// must be a multiple of minTexelBufferOffsetAlignment.
 inline Binding in_texels(const Slice& s, VkFormat format) { return {s, false, format}; }
 
 struct DispatchTiming {

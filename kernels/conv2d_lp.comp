@@ -27,13 +27,11 @@ layout(constant_id = 6) const int RES_ACT = 0;
 layout(constant_id = 7) const bool HAS_PRELU = false;
 layout(constant_id = 8) const bool PIX = false;
 
-#ifdef VEC4
-layout(std430, binding = 0) readonly buffer XB { vec4 X[]; };
-layout(std430, binding = 1) readonly buffer WB { uvec2 W[]; };  // 4 halves
-#else
-layout(std430, binding = 0) readonly buffer XB { float X[]; };
-layout(std430, binding = 1) readonly buffer WB { uint W[]; };   // 2 halves
-#endif
+// X and the fp16 filter are texel buffers (model/ops/conv.cpp binds them with in_texels):
+// lavapipe gathers texel fetches where it loads storage buffers lane by lane (engine/pipeline.h).
+// VEC4: RGBA32F pixels of 4 channels and RGBA16F filters (4 halves a texel); else R32F and R16F.
+layout(binding = 0) uniform samplerBuffer X;
+layout(binding = 1) uniform samplerBuffer W;
 layout(std430, binding = 2) readonly buffer BB { float bias[]; };
 layout(std430, binding = 3) readonly buffer AB { float alpha[]; };
 layout(std430, binding = 4) readonly buffer RB { float R[]; };
@@ -44,15 +42,11 @@ layout(push_constant) uniform P {
 } p;
 
 #ifdef VEC4
-vec4 w_at(uint q) {
-  uvec2 u = W[q];
-  return vec4(unpackHalf2x16(u.x), unpackHalf2x16(u.y));
-}
+vec4 x_at(uint q) { return texelFetch(X, int(q)); }
+vec4 w_at(uint q) { return texelFetch(W, int(q)); }
 #else
-float w_at(uint e) {
-  vec2 h = unpackHalf2x16(W[e >> 1]);
-  return (e & 1u) == 0u ? h.x : h.y;
-}
+float x_at(uint e) { return texelFetch(X, int(e)).x; }
+float w_at(uint e) { return texelFetch(W, int(e)).x; }
 #endif
 
 void main() {
@@ -100,7 +94,7 @@ void main() {
 #ifdef VEC4
         vec4 xv[TM];
         for (int i = 0; i < TM; ++i) {
-          if (xb[i] >= 0) xv[i] = X[uint(xb[i]) + c];
+          if (xb[i] >= 0) xv[i] = x_at(uint(xb[i]) + c);
           else xv[i] = vec4(0.0);
         }
         for (int j = 0; j < TN; ++j) {
@@ -111,7 +105,7 @@ void main() {
 #else
         float xv[TM];
         for (int i = 0; i < TM; ++i) {
-          if (xb[i] >= 0) xv[i] = X[uint(xb[i]) + c];
+          if (xb[i] >= 0) xv[i] = x_at(uint(xb[i]) + c);
           else xv[i] = 0.0;
         }
         for (int j = 0; j < TN; ++j) {

@@ -98,7 +98,11 @@ void conv2d(Gpu& g, const Conv2D& a, const char* label) {
       hvk::in(a.x), hvk::in(a.w), hvk::in(ep.bias ? ep.bias : g.dummy),
       hvk::in(ep.alpha ? ep.alpha : g.dummy), hvk::in(ep.res ? ep.res : g.dummy), hvk::out(a.y)};
 
-  if (conv_family(g.ctx.info(), a.kernel) == ConvKernel::Tiled) {
+  // Lanes reads the input and the filter as texels (kernels/conv2d_lp.comp); where a view cannot
+  // be made (offset, size) the tiled kernel runs instead.
+  const bool v4 = I % 4 == 0;
+  const bool texels = g.texels_fit(a.x, v4 ? 16 : 4) && g.texels_fit(a.w, v4 ? 8 : 2);
+  if (conv_family(g.ctx.info(), a.kernel) == ConvKernel::Tiled || !texels) {
     const hvk::Pipeline& p = g.pipeline("conv2d_tiled", 6, sizeof(push),
                                         {16u, 0u, 0u, flags[0], flags[1], flags[2], flags[3], flags[4]});
     const auto [gy, gz] = rows_yz(g, (M + 63) / 64);
@@ -115,20 +119,25 @@ void conv2d(Gpu& g, const Conv2D& a, const char* label) {
   const bool pix = O < 128;
   const uint32_t tn = pix ? (O + (O + 15) / 16 - 1) / ((O + 15) / 16) : 16;
   const uint32_t tm = pix ? std::min<uint32_t>(32, 256 / tn) : 16;
-  const bool v4 = I % 4 == 0;
   const hvk::Pipeline& p = g.pipeline(v4 ? "conv2d_lp_v4" : "conv2d_lp", 6, sizeof(push),
                                       {lx, tm, tn, flags[0], flags[1], flags[2], flags[3], flags[4],
-                                       pix ? 1u : 0u});
+                                       pix ? 1u : 0u},
+                                      0b11u);
+  const std::initializer_list<hvk::Binding> bt = {
+      hvk::in_texels(a.x, v4 ? VK_FORMAT_R32G32B32A32_SFLOAT : VK_FORMAT_R32_SFLOAT),
+      hvk::in_texels(a.w, v4 ? VK_FORMAT_R16G16B16A16_SFLOAT : VK_FORMAT_R16_SFLOAT),
+      hvk::in(ep.bias ? ep.bias : g.dummy), hvk::in(ep.alpha ? ep.alpha : g.dummy),
+      hvk::in(ep.res ? ep.res : g.dummy), hvk::out(a.y)};
   if (pix) {
     const uint64_t gx = (M + uint64_t(lx) * tm - 1) / (uint64_t(lx) * tm);
     const auto [gy, gz] = rows_yz(g, (O + tn - 1) / tn);
     if (gx > g.ctx.limits().maxComputeWorkGroupCount[0])
       throw std::invalid_argument(std::string(label) + ": too many output pixels for one dispatch");
-    g.rec.dispatch(p, b, &push, sizeof(push), uint32_t(gx), gy, gz, label);
+    g.rec.dispatch(p, bt, &push, sizeof(push), uint32_t(gx), gy, gz, label);
     return;
   }
   const auto [gy, gz] = rows_yz(g, (M + tm - 1) / tm);
-  g.rec.dispatch(p, b, &push, sizeof(push), uint32_t((O + lx * tn - 1) / (lx * tn)), gy, gz, label);
+  g.rec.dispatch(p, bt, &push, sizeof(push), uint32_t((O + lx * tn - 1) / (lx * tn)), gy, gz, label);
 }
 
 void depthwise_conv2d(Gpu& g, const Depthwise& a, const char* label) {
