@@ -18,9 +18,10 @@ import zipfile
 HAPTIC = os.environ.get("HAPTIC_BIN")
 failures = []
 
-# Byte-stable outputs; summary.json holds timings and .done their hashes. The Vulkan backend is
-# bit-reproducible; the cpu backend is not, even between two runs of `haptic run`, so every
-# byte comparison here runs on Vulkan (lavapipe on this machine).
+# Byte-stable outputs; summary.json holds timings and .done their hashes. The Vulkan backend
+# gives the same bits whatever the grouping; the cpu backend only run to run (a clip batched with
+# others is a product over more rows, summed differently), so every byte comparison here runs on
+# Vulkan (lavapipe on this machine).
 COMPARED = (".npz", ".json", ".glb")
 FRAMES = 4  # one window of 4 frames a video (--window 4): the least device time per video
 
