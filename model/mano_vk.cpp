@@ -27,7 +27,8 @@ struct SkinPush { uint32_t N, V, J, nb, b_off, ldb; };
 struct SkinLpPush { uint32_t N, V, J, nb, b_off, ldb, P4; };
 // TN (items) and TV (vertices) of kernels/mano_skin_lp.comp's block. Measured on lavapipe,
 // 512 hands, % of the FMA-peak shader (load 8-12, one run each): 8×1 3.0, 8×4 5.3-6.4,
-// 4×4 4.7, 8×8 7.1-8.7, 8×16 7.0, 16×4 5.4, 16×8 11.9.
+// 4×4 4.7, 8×8 7.1-8.7, 8×16 7.0, 16×4 5.4, 16×8 11.9. With the inputs read as texels, 16×8:
+// 4.1 -> 15.0 GFLOP/s, 5.1 -> 17.3 % (same machine, old build then new, idle).
 constexpr uint32_t kSkinItems = 16, kSkinVerts = 8;
 struct GatherPush { uint32_t N, V, J, K; };
 }  // namespace
@@ -86,10 +87,15 @@ ManoVk::Out ManoVk::record(ops::Gpu& g, hvk::Arena& acts, const hvk::Slice& R, u
   if (lp_) {
     SkinLpPush sp{uint32_t(N), V, J, nb, b_off, ldb, p4_};
     const uint32_t tn = kSkinItems, tv = kSkinVerts;
-    const auto& skin = g.pipeline("mano_skin_lp", 8, sizeof(sp), {8u, tn, tv});
+    // Every input as texels (kernels/mano_skin_lp.comp): R32F for the float arrays, RGBA32F for
+    // the vec4 ones. The arena's and the weights' slices start on 16 bytes, which lavapipe's
+    // texel alignment asks; a device asking more gets the recorder's error naming it.
+    const auto& skin = g.pipeline("mano_skin_lp", 8, sizeof(sp), {8u, tn, tv}, 0b1111111u);
     const uint64_t blocks = (uint64_t(N) + tn - 1) / tn * ((V + tv - 1) / tv);
-    g.dispatch_1d(skin, {hvk::in(betas), hvk::in(feat), hvk::in(A), hvk::in(v_template_),
-                         hvk::in(shapedirs_), hvk::in(posedirs_), hvk::in(weights_), hvk::out(o.vertices)},
+    constexpr VkFormat kF = VK_FORMAT_R32_SFLOAT, kV4 = VK_FORMAT_R32G32B32A32_SFLOAT;
+    g.dispatch_1d(skin, {hvk::in_texels(betas, kF), hvk::in_texels(feat, kV4), hvk::in_texels(A, kV4),
+                         hvk::in_texels(v_template_, kF), hvk::in_texels(shapedirs_, kF),
+                         hvk::in_texels(posedirs_, kV4), hvk::in_texels(weights_, kF), hvk::out(o.vertices)},
                   &sp, sizeof(sp), blocks, 8, "mano skin");
   } else {
     SkinPush sp{uint32_t(N), V, J, nb, b_off, ldb};
