@@ -80,6 +80,37 @@ std::string describe(const VkPeak& p) {
   return b;
 }
 
+// ns per lane and vec4 of a load at per-lane addresses through a storage buffer and through
+// a texel buffer (kernels/load_probe.comp): what decides how lavapipe's kernels read.
+struct LoadCost {
+  double ssbo_ns = 0, texel_ns = 0;
+};
+
+LoadCost load_probe_vk(ops::Device& d) {
+  struct Push { uint32_t n, iters; } push{4096, 1024};
+  const uint32_t local = 64, groups = d.ctx().info().type == "cpu" ? 256 : 8192;
+  d.arena().reset();
+  auto table = d.upload(uniform_floats(size_t(push.n) * 4, 5));
+  auto out = d.arena().alloc(size_t(local) * groups * 4);
+  LoadCost c;
+  for (const bool texel : {false, true}) {
+    const char* name = texel ? "load_probe_texel" : "load_probe_ssbo";
+    const auto& p = d.pipes().get(name, kernels::get(name).code(), 2, sizeof(Push), {},
+                                  texel ? 0b01u : 0u);
+    const hvk::Binding in = texel ? hvk::in_texels(table, VK_FORMAT_R32G32B32A32_SFLOAT) : hvk::in(table);
+    double best = 1e30;
+    for (int r = 0; r < 5; ++r) {
+      const auto t0 = std::chrono::steady_clock::now();
+      d.rec().begin();
+      d.rec().dispatch(p, {in, hvk::out(out)}, &push, sizeof(push), groups);
+      d.rec().submit();
+      best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    }
+    (texel ? c.texel_ns : c.ssbo_ns) = best / (double(local) * groups * push.iters) * 1e9;
+  }
+  return c;
+}
+
 struct Row {
   std::string op, shape;
   double flops = 0, bytes = 0;  // rate in GFLOP/s where flops, else GB/s
@@ -290,6 +321,12 @@ int run_kernels(const Options& o, Sink& out) {
               d.ctx().info().type.c_str(), describe(vk_before).c_str());
   std::printf("cpu path: %s, FMA peak before the rows: %s\n", cpu_dev.c_str(),
               describe(cpu_before).c_str());
+  const LoadCost loads = load_probe_vk(d);
+  std::printf("vulkan loads at per-lane addresses: storage buffer %.2f ns, texel buffer %.2f ns per "
+              "lane and vec4 (all threads)\n", loads.ssbo_ns, loads.texel_ns);
+  out.line(nlohmann::json{{"kind", "load_cost"}, {"device", dev}, {"backend", "vulkan"},
+                          {"ssbo_ns_per_lane_vec4", loads.ssbo_ns},
+                          {"texel_ns_per_lane_vec4", loads.texel_ns}});
 
   Ctx c{o, d, {}};
   matmuls(c);
