@@ -8,6 +8,7 @@
 // The input is a fixed seeded pattern (smooth gradients plus seeded noise, in [0, 1]), not a
 // photo: the graphs' cost does not depend on the pixel values (no data-dependent branches).
 #include "bench/lib/bench.h"
+#include "model/ref/cpu_isa.h"
 #include "model/detector/cpu_pool.h"
 #include "model/detector/graph_cpu.h"
 #include "model/detector/graph_vk.h"
@@ -79,17 +80,6 @@ void on_one_thread(const std::function<void()>& f) {
   detector::parallel_for(2, [&](long i) {
     if (i == 0) f();
   });
-}
-
-std::string cpu_model_name() {
-  std::ifstream f("/proc/cpuinfo");
-  std::string line;
-  while (std::getline(f, line))
-    if (line.rfind("model name", 0) == 0) {
-      const auto p = line.find(':');
-      if (p != std::string::npos) return line.substr(line.find_first_not_of(' ', p + 1));
-    }
-  return "unknown CPU";
 }
 
 std::string env(const char* k) {
@@ -304,7 +294,7 @@ void run_detector(const Options& o, Sink& out, const E2eCosts& e2e) {
     return;
   }
   const int threads = detector::pool_threads();
-  const std::string cpu_name = "cpu (" + cpu_model_name() + ", detector pool " + std::to_string(threads) +
+  const std::string cpu_name = "cpu (" + ref::cpu_model_name() + ", detector pool " + std::to_string(threads) +
                                " threads)";
   std::printf("cpu: %s\n", cpu_name.c_str());
   std::unique_ptr<ops::Device> dev;

@@ -1,5 +1,7 @@
 #include "model/io/detector_models.h"
 
+#include "model/io/user_cache.h"
+
 #include "model/io/array.h"
 #include "model/io/sha256.h"
 
@@ -43,16 +45,11 @@ Resolved resolve(const std::string& override_dir) {
     return {override_dir, "--detector-models", "tools/fetch_models.sh " + override_dir};
   if (std::string e = env("HAPTIC_MODELS"); !e.empty())
     return {e, "HAPTIC_MODELS", "HAPTIC_MODELS=" + e + " tools/fetch_models.sh"};
-  std::string cache = env("XDG_CACHE_HOME");
-  if (cache.empty()) {
-    std::string home = env("HOME");
-    if (home.empty())
-      throw InputError("detector models: no folder to look in (no --detector-models DIR, and "
-                       "neither HAPTIC_MODELS, XDG_CACHE_HOME nor HOME is set)");
-    cache = (fs::path(home) / ".cache").string();
-  }
-  return {(fs::path(cache) / "haptic-vk" / "models").string(), "the user's cache",
-          "tools/fetch_models.sh"};
+  const std::string cache = user_cache_dir();
+  if (cache.empty())
+    throw InputError("detector models: no folder to look in (no --detector-models DIR, and "
+                     "neither HAPTIC_MODELS, XDG_CACHE_HOME nor HOME is set)");
+  return {(fs::path(cache) / "models").string(), "the user's cache", "tools/fetch_models.sh"};
 }
 
 const DetectorModelFile& find(const std::string& name) {

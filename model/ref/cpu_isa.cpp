@@ -4,6 +4,7 @@
 
 #include <cctype>
 #include <cstdlib>
+#include <fstream>
 
 namespace haptic::ref {
 
@@ -64,6 +65,18 @@ CpuIsa cpu_isa() {
   // A function-local static: thread-safe, and an invalid HAPTIC_CPU_ISA throws at every use.
   static const CpuIsa chosen = choose_isa(std::getenv("HAPTIC_CPU_ISA"), best_supported_isa());
   return chosen;
+}
+
+std::string cpu_model_name() {
+  std::ifstream f("/proc/cpuinfo");
+  std::string line;
+  while (std::getline(f, line))
+    if (line.rfind("model name", 0) == 0) {
+      const auto p = line.find(':');
+      if (p != std::string::npos && line.find_first_not_of(' ', p + 1) != std::string::npos)
+        return line.substr(line.find_first_not_of(' ', p + 1));
+    }
+  return "unknown CPU";
 }
 
 }  // namespace haptic::ref

@@ -31,4 +31,7 @@ CpuIsa choose_isa(const char* forced, CpuIsa best);
 // The level in use, chosen once on first use (HAPTIC_CPU_ISA or the best supported).
 CpuIsa cpu_isa();
 
+// The CPU's model name from /proc/cpuinfo ("AMD EPYC 7B13"), "unknown CPU" where it has none.
+std::string cpu_model_name();
+
 }  // namespace haptic::ref

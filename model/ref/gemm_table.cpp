@@ -1,6 +1,7 @@
 #include "model/ref/gemm_table.h"
 
 #include "model/io/random_weights.h"
+#include "model/io/user_cache.h"
 #include "model/ref/cpu_isa.h"
 
 #include <nlohmann/json.hpp>
@@ -33,17 +34,6 @@ constexpr int kRounds = 2;
 constexpr double kClearlyFaster = 1.05;
 // Part of the machine key: a table measured under other rules is measured again.
 constexpr const char* kTableRules = "rules 2 (serial below 2^24 MACs)";
-
-std::string cpu_model() {
-  std::ifstream f("/proc/cpuinfo");
-  std::string line;
-  while (std::getline(f, line))
-    if (line.rfind("model name", 0) == 0) {
-      const auto c = line.find(':');
-      return c == std::string::npos ? line : line.substr(c + 2);
-    }
-  return "unknown CPU";
-}
 
 // FNV-1a: a file name that is the same for every build on one machine.
 std::string hex_hash(const std::string& s) {
@@ -88,21 +78,16 @@ GemmTable::GemmTable(std::string path, std::string machine)
 
 std::string GemmTable::machine_key() {
   std::ostringstream k;
-  k << cpu_model() << "; " << isa_name(cpu_isa()) << "; " << omp_get_max_threads() << " threads";
+  k << cpu_model_name() << "; " << isa_name(cpu_isa()) << "; " << omp_get_max_threads() << " threads";
   for (GemmBackend b : kAllGemmBackends) k << "; " << gemm_backend_version(b);
   k << "; " << kTableRules;
   return k.str();
 }
 
 std::string GemmTable::default_path(const std::string& machine) {
-  std::filesystem::path dir;
-  if (const char* x = std::getenv("XDG_CACHE_HOME"); x && *x)
-    dir = std::filesystem::path(x) / "haptic-vk";
-  else if (const char* h = std::getenv("HOME"); h && *h)
-    dir = std::filesystem::path(h) / ".cache" / "haptic-vk";
-  else
-    return "";
-  return (dir / ("gemm-" + hex_hash(machine) + ".json")).string();
+  const std::string dir = user_cache_dir();
+  if (dir.empty()) return "";
+  return (std::filesystem::path(dir) / ("gemm-" + hex_hash(machine) + ".json")).string();
 }
 
 std::string GemmTable::shape_key(int M, int N, int K) {
