@@ -121,7 +121,7 @@ VkDescriptorSet Recorder::allocate_set(const Pipeline& p) {
 }
 
 void Recorder::destroy_views() {
-  for (VkBufferView v : views_) vkDestroyBufferView(ctx_.device(), v, nullptr);
+  for (const auto& [key, v] : views_) vkDestroyBufferView(ctx_.device(), v, nullptr);
   views_.clear();
 }
 
@@ -143,6 +143,8 @@ VkBufferView Recorder::texel_view(const Pipeline& p, const Binding& b) {
   if (range == 0 || range / texel > lim.maxTexelBufferElements)
     throw Error("shader " + p.name + ": a texel buffer of " + std::to_string(range / texel) +
                 " texels, the device allows 1 to " + std::to_string(lim.maxTexelBufferElements));
+  const ViewKey key{b.slice.buffer, b.slice.offset, range, b.texels};
+  if (auto it = views_.find(key); it != views_.end()) return it->second;
   VkBufferViewCreateInfo ci{VK_STRUCTURE_TYPE_BUFFER_VIEW_CREATE_INFO};
   ci.buffer = b.slice.buffer;
   ci.format = b.texels;
@@ -150,7 +152,7 @@ VkBufferView Recorder::texel_view(const Pipeline& p, const Binding& b) {
   ci.range = range;
   VkBufferView v;
   HVK_CHECK(vkCreateBufferView(ctx_.device(), &ci, nullptr, &v));
-  views_.push_back(v);
+  views_.emplace(key, v);
   return v;
 }
 

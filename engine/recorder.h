@@ -8,6 +8,8 @@
 
 #include <cstdint>
 #include <initializer_list>
+#include <map>
+#include <tuple>
 #include <string>
 #include <vector>
 
@@ -74,7 +76,17 @@ class Recorder {
   VkCommandPool pool_ = VK_NULL_HANDLE;
   VkCommandBuffer cmd_ = VK_NULL_HANDLE;
   std::vector<VkDescriptorPool> set_pools_;
-  std::vector<VkBufferView> views_;  // live until the next begin(): the submission has waited
+  // Views made this recording, one per (buffer, offset, range, format): a weight or an
+  // activation bound by many dispatches gets one. Freed at the next begin(), after the wait.
+  struct ViewKey {
+    VkBuffer buffer;
+    VkDeviceSize offset, range;
+    VkFormat format;
+    bool operator<(const ViewKey& o) const {
+      return std::tie(buffer, offset, range, format) < std::tie(o.buffer, o.offset, o.range, o.format);
+    }
+  };
+  std::map<ViewKey, VkBufferView> views_;
   size_t set_pool_ = 0;
   uint32_t sets_in_pool_ = 0;
   std::vector<Range> pending_reads_, pending_writes_;

@@ -3,7 +3,6 @@
 #include "model/ops/kernel_self_check.h"
 
 #include <stdexcept>
-#include <string_view>
 
 namespace haptic::ops {
 
@@ -17,6 +16,7 @@ struct Plan {
   const char* shader;
   uint32_t lx, ly, tm, tn;
   uint32_t cols_per_group, rows_per_group;
+  bool texels = false;  // X and W bound as texel buffers (matmul_lp)
 };
 
 // kernels/matmul_lp.comp reads X and W as vec4 texels along K.
@@ -46,7 +46,7 @@ Plan plan(const Gpu& g, const Linear& a, uint32_t ldx) {
       tm = a.M <= 1 ? 1 : a.M <= 2 ? 2 : a.M <= 4 ? 4 : 8;
       tn = 8;
     }
-    return {a.w_f16 ? "matmul_lp_f16w" : "matmul_lp", 8, 1, tm, tn, 8 * tn, tm};
+    return {a.w_f16 ? "matmul_lp_f16w" : "matmul_lp", 8, 1, tm, tn, 8 * tn, tm, true};
   }
   if (k == MatmulKernel::Tiled) return {a.w_f16 ? "matmul_tiled_f16w" : "matmul_tiled", 16, 16, 4, 4, 64, 64};
   // Rows of a few tokens want one row per invocation and wide workgroups along N; many rows
@@ -75,8 +75,7 @@ void linear(Gpu& g, const Linear& a, const char* label) {
   const uint32_t ldx = a.ldx ? a.ldx : a.K, ldy = a.ldy ? a.ldy : a.N;
   const bool bias = static_cast<bool>(a.b), res = static_cast<bool>(a.r);
   const Plan pl = plan(g, a, ldx);
-  // matmul_lp reads X and W as texel buffers (kernels/matmul_lp.comp).
-  const bool texels = std::string_view(pl.shader).rfind("matmul_lp", 0) == 0;
+  const bool texels = pl.texels;
   const hvk::Pipeline& p =
       g.pipeline(pl.shader, 5, sizeof(MatmulPush),
                  {pl.lx, pl.ly, pl.tm, pl.tn, bias ? 1u : 0u, a.act == ref::Act::Gelu ? 1u : 0u, res ? 1u : 0u},
