@@ -28,7 +28,7 @@ hands are tracked, landmarks on every tracked region. A hand lost for up to 15 f
 again within one hand size keeps its track id. Sides come from the landmark model's handedness,
 voted over each track's frames; two tracks in one frame never share a side (the more confident
 keeps it). The models: palm_detection_<model>.tflite and hand_landmark_<model>.tflite in
---detector-models, else $HAPTIC_MODELS, else ~/.cache/haptic-vk/models (tools/fetch_models.sh).
+--detector-models, else $HAPTIC_MODELS, else ~/.cache/haptic-vk/models (`haptic models fetch`).
 )";
 
 struct Opts {

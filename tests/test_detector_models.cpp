@@ -1,7 +1,7 @@
 // The detector model lookup: which folder wins (--detector-models > HAPTIC_MODELS > the user's
 // cache), the errors for a missing, truncated or altered file (they must name the file and the
-// fetch command), SHA-256 against published test vectors, the table against
-// tools/fetch_models.sh, and the real models when they have been fetched.
+// fetch command), SHA-256 against published test vectors, the table against the Python tests'
+// own copy (tests/py/detector_goldens.py), and the real models when they have been fetched.
 #include "model/io/detector_models.h"
 #include "model/io/sha256.h"
 #include "tests/detector_goldens.h"
@@ -105,14 +105,14 @@ TEST(DetectorModels, BadFilesNameTheFileAndTheFetchCommand) {
   std::string e = error_of([] { detector_model_path("hand_landmark_lite.tflite"); });
   EXPECT_NE(e.find(cache + "/hand_landmark_lite.tflite"), std::string::npos) << e;
   EXPECT_NE(e.find("missing"), std::string::npos) << e;
-  EXPECT_NE(e.find("run tools/fetch_models.sh to fetch"), std::string::npos) << e;
+  EXPECT_NE(e.find("run haptic models fetch to fetch"), std::string::npos) << e;
 
   // Wrong size, in an override folder: the command names that folder.
   write_file(dir / "hand_landmark_lite.tflite", "TFL3 truncated");
   e = error_of([&] { detector_model_path("hand_landmark_lite", dir.p.string()); });
   EXPECT_NE(e.find(dir / "hand_landmark_lite.tflite"), std::string::npos) << e;
   EXPECT_NE(e.find("14 bytes, expected " + std::to_string(lite.bytes)), std::string::npos) << e;
-  EXPECT_NE(e.find("tools/fetch_models.sh " + dir.p.string()), std::string::npos) << e;
+  EXPECT_NE(e.find("haptic models fetch --detector-models " + dir.p.string()), std::string::npos) << e;
 
   // Right size, altered content: the SHA-256 check must catch it.
   write_file(dir / "hand_landmark_lite.tflite", std::string(lite.bytes, '\0'));
@@ -123,26 +123,26 @@ TEST(DetectorModels, BadFilesNameTheFileAndTheFetchCommand) {
   // HAPTIC_MODELS: the command carries it.
   env.set("HAPTIC_MODELS", dir.p.string());
   e = error_of([] { detector_model_path("palm_detection_full.tflite"); });
-  EXPECT_NE(e.find("HAPTIC_MODELS=" + dir.p.string() + " tools/fetch_models.sh"), std::string::npos)
+  EXPECT_NE(e.find("HAPTIC_MODELS=" + dir.p.string() + " haptic models fetch"), std::string::npos)
       << e;
 
   EXPECT_THROW(detector_model_path("palm_detection_huge.tflite"), std::invalid_argument);
 }
 
-TEST(DetectorModels, TableMatchesFetchScript) {
+TEST(DetectorModels, TableMatchesThePythonTestsCopy) {
   const char* src = std::getenv("HAPTIC_SOURCE");
   if (!src) GTEST_SKIP() << "HAPTIC_SOURCE not set (ctest sets it)";
-  std::ifstream f(fs::path(src) / "tools/fetch_models.sh");
-  ASSERT_TRUE(f) << "cannot read tools/fetch_models.sh";
+  std::ifstream f(fs::path(src) / "tests/py/detector_goldens.py");
+  ASSERT_TRUE(f) << "cannot read tests/py/detector_goldens.py";
   std::stringstream ss;
   ss << f.rdbuf();
   const std::string text = ss.str();
-  const std::regex row(R"(\n(\S+\.tflite) ([0-9a-f]{64}) ([0-9]+) )");
+  const std::regex row(R"re("(\w+)": \(([0-9]+), "([0-9a-f]{64})"\))re");
   size_t rows = 0;
   for (std::sregex_iterator it(text.begin(), text.end(), row), end; it != end; ++it, ++rows) {
-    const DetectorModelFile& want = entry((*it)[1]);
-    EXPECT_EQ((*it)[2].str(), want.sha256) << (*it)[1];
-    EXPECT_EQ(std::stoull((*it)[3].str()), want.bytes) << (*it)[1];
+    const DetectorModelFile& want = entry((*it)[1].str() + ".tflite");
+    EXPECT_EQ(std::stoull((*it)[2].str()), want.bytes) << (*it)[1];
+    EXPECT_EQ((*it)[3].str(), want.sha256) << (*it)[1];
   }
   EXPECT_EQ(rows, detector_model_files().size());
 }
@@ -151,7 +151,7 @@ TEST(DetectorModels, FetchedModelsVerify) {
   const std::string dir = detector_models_dir();
   for (const DetectorModelFile& f : detector_model_files())
     if (!fs::exists(fs::path(dir) / f.name))
-      GTEST_SKIP() << "models not fetched into " << dir << " (tools/fetch_models.sh)";
+      GTEST_SKIP() << "models not fetched into " << dir << " (haptic models fetch)";
   for (const DetectorModelFile& f : detector_model_files())
     EXPECT_EQ(detector_model_path(f.name), (fs::path(dir) / f.name).string());
 }

@@ -251,7 +251,7 @@ TEST(GraphCpu, BatchIsPerImage) {
   }
 }
 
-// The MediaPipe models where they are installed (tools/fetch_models.sh): HAPTIC_MODELS, the
+// The MediaPipe models where they are installed (haptic models fetch): HAPTIC_MODELS, the
 // user cache, or the machine's shared copy; "" when absent.
 std::string model_file(const std::string& name) {
   std::vector<std::filesystem::path> dirs;
@@ -273,7 +273,7 @@ class RealModels : public ::testing::TestWithParam<RealModel> {};
 TEST_P(RealModels, PlanShapesAndFastMatchesPlain) {
   const RealModel rm = GetParam();
   const std::string path = model_file(rm.name);
-  if (path.empty()) GTEST_SKIP() << rm.name << ".tflite not installed (tools/fetch_models.sh)";
+  if (path.empty()) GTEST_SKIP() << rm.name << ".tflite not installed (haptic models fetch)";
   const tflite::Model m = tflite::read_tflite(path);
   const auto p = detector::plan_graph(m, 2);
   // Shape inference reproduces the study's count of the graph's work (to its 0.1 M rounding).

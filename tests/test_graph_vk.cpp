@@ -257,8 +257,8 @@ TEST_P(RealModelVk, MatchesCpu) {
   if (!std::filesystem::exists(path)) {
     const char* ci = std::getenv("CI");
     if (ci && std::string(ci) == "true")
-      FAIL() << path << " is missing (tools/fetch_models.sh fetches the models)";
-    GTEST_SKIP() << path << " is missing (tools/fetch_models.sh fetches the models)";
+      FAIL() << path << " is missing (haptic models fetch fetches the models)";
+    GTEST_SKIP() << path << " is missing (haptic models fetch fetches the models)";
   }
   const tflite::Model m = tflite::read_tflite(path);
   compare(m, 1, 42, ops::ConvKernel::Auto, true);

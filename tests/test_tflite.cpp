@@ -23,12 +23,12 @@ namespace fs = std::filesystem;
 // The folder the program itself reads the models from (model/io/detector_models.h).
 fs::path models_dir() { return detector_models_dir(); }
 
-// The models come from tools/fetch_models.sh (setup.sh runs it). Locally a missing file skips
+// The models come from `haptic models fetch` (setup.sh runs it). Locally a missing file skips
 // with the command to run; in CI it fails.
 #define REQUIRE_MODEL(path)                                                                 \
   if (!fs::exists(path)) {                                                                  \
-    if (std::getenv("CI")) FAIL() << path << " is missing: tools/fetch_models.sh";          \
-    GTEST_SKIP() << path << " is missing: run tools/fetch_models.sh";                       \
+    if (std::getenv("CI")) FAIL() << path << " is missing: haptic models fetch";          \
+    GTEST_SKIP() << path << " is missing: run haptic models fetch";                       \
   }
 
 std::map<OpType, int> count_ops(const tflite::Model& m) {

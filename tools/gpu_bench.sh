@@ -35,7 +35,7 @@ pack)
   for t in haptic_bench test_ops_vk test_conv_vk test_graph_vk; do strip "$pack/$t" 2>/dev/null || true; done
   models="${HAPTIC_MODELS:-${XDG_CACHE_HOME:-$HOME/.cache}/haptic-vk/models}"
   cp "$models"/*.tflite "$pack/models/" 2>/dev/null ||
-    echo "gpu_bench: no detector models in $models (tools/fetch_models.sh): the detector rows will skip" >&2
+    echo "gpu_bench: no detector models in $models (haptic models fetch): the detector rows will skip" >&2
   # Every library but glibc's own and the C++ runtime, which the machine has in newer versions.
   ldd "$bin" "${tests[@]}" | awk '/=> \// {print $3}' | sort -u | while read -r lib; do
     case "$(basename "$lib")" in

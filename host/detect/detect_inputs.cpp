@@ -16,7 +16,7 @@ void add_detect_options(CLI::App& c, DetectCli& o, const char* model_flag) {
       ->check(CLI::Range(1, 64));
   c.add_option("--detector-models", o.models_dir,
                "folder of the MediaPipe .tflite files (default: $HAPTIC_MODELS, else "
-               "~/.cache/haptic-vk/models; tools/fetch_models.sh fills it)");
+               "~/.cache/haptic-vk/models; `haptic models fetch` fills it)");
 }
 
 std::unique_ptr<HandModels> make_detector(const DetectCli& o, const std::string& backend, int device) {

@@ -29,7 +29,7 @@ Inputs, per DETECTOR.md §3 (image_to_tensor_calculator):
 - synthetic (both kinds): constant 0.5, a ramp over x/y/channel, uniform random in [0,1)
   (seed 14), and all zeros.
 
-Models come from $HAPTIC_MODELS or ~/.cache/haptic-vk/models (tools/fetch_models.sh), checked
+Models come from $HAPTIC_MODELS or ~/.cache/haptic-vk/models (haptic models fetch), checked
 by SHA-256. A missing model or runner fails in CI (CI=true) and skips (exit 77) elsewhere.
 """
 import hashlib
@@ -55,7 +55,8 @@ DATA = SOURCE / "tests" / "data" / "hands"
 MODELS = ["palm_detection_full", "palm_detection_lite", "hand_landmark_full", "hand_landmark_lite"]
 INPUT_SIZE = {"palm_detection_full": 192, "palm_detection_lite": 192,
               "hand_landmark_full": 224, "hand_landmark_lite": 224}
-# name -> (bytes, SHA-256): the table of tools/fetch_models.sh and model/io/detector_models.cpp.
+# name -> (bytes, SHA-256): a copy of model/io/detector_models.cpp's (test_detector_models checks
+# that the two agree), so that these tests check the files independently of the program.
 MODEL_FILES = {
     "palm_detection_full": (2341280, "2f25e740121983f68ffc05f99991d524dc0ea812134f6316a26125816941ee85"),
     "palm_detection_lite": (1985440, "e9a4aaddf90dda56a87235303cf00e4c2d3fb28725f68fd88772997dac905c18"),
@@ -95,7 +96,7 @@ def model_path(name, override=""):
         raise ValueError(f"unknown detector model '{name}' (one of {', '.join(MODEL_FILES)})")
     p = models_dir(override) / (name + ".tflite")
     size, sha = MODEL_FILES[name]
-    fetch = "tools/fetch_models.sh" + (f" {override}" if override else "")
+    fetch = "haptic models fetch" + (f" --detector-models {override}" if override else "")
     if not p.is_file():
         tflite_runner.missing(f"{p}: detector model missing (run {fetch})")
     elif p.stat().st_size != size or hashlib.sha256(p.read_bytes()).hexdigest() != sha:

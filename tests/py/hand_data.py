@@ -16,9 +16,9 @@ def missing_models_status():
     if all(os.path.exists(os.path.join(d, f"{m}.tflite")) for m in ("palm_detection_full", "hand_landmark_full")):
         return None
     if os.environ.get("CI"):
-        print(f"FAIL: the MediaPipe models are missing in {d} (tools/fetch_models.sh)")
+        print(f"FAIL: the MediaPipe models are missing in {d} (haptic models fetch)")
         return 1
-    print(f"SKIP: the MediaPipe models are missing in {d} (tools/fetch_models.sh)")
+    print(f"SKIP: the MediaPipe models are missing in {d} (haptic models fetch)")
     return 77
 
 

@@ -194,7 +194,7 @@ def real_model_cases():
     palm_model = os.path.join(models, "palm_detection_full.tflite")
     lm_model = os.path.join(models, "hand_landmark_full.tflite")
     if not (os.path.exists(palm_model) and os.path.exists(lm_model)):
-        print("note: no models in " + models + " (tools/fetch_models.sh): no real model outputs")
+        print("note: no models in " + models + " (haptic models fetch): no real model outputs")
         return [], []
     import cv2
     photos = sorted(glob.glob(os.path.join(here, "..", "data", "hands", "*.jpg")) +

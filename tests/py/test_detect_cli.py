@@ -139,7 +139,7 @@ def main():
         o = os.path.join(tmp, "never")
         r = run([binary, "detect", "--video", short, "--out", o, "--backend", "cpu", "--detector-models", empty])
         err = r.stderr.strip()
-        check(r.returncode != 0 and "palm_detection_full.tflite" in err and "fetch_models.sh" in err,
+        check(r.returncode != 0 and "palm_detection_full.tflite" in err and "haptic models fetch" in err,
               f"missing models refused with the file and the fetch command ({err[-300:]})")
         check(not os.path.exists(o), "no output folder without models")
     if failures:

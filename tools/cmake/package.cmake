@@ -25,7 +25,8 @@ set(HAPTIC_DEB_DEPENDS "libvulkan1")
 # without one.
 # BLIS is one of the CPU path's GEMM libraries, opened at run time where installed
 # (model/ref/gemm_blis.cpp).
-set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "mesa-vulkan-drivers, libblis4-openmp")
+# npm: `haptic models fetch` takes the hand tracker's models from the npm registry with it.
+set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "mesa-vulkan-drivers, libblis4-openmp, npm")
 if(TARGET haptic_vk_py)
   # The module is built for this interpreter's minor version.
   execute_process(COMMAND "${Python3_EXECUTABLE}" -c "import sys; print('%d.%d' % sys.version_info[:2])"
