@@ -1,0 +1,282 @@
+// The memory-type choice (engine/memory_choice.h) against the memory tables of real devices,
+// kept with their sources in tests/data/vulkan_memory/.
+#include "engine/memory_choice.h"
+#include "tests/testutil.h"
+
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+namespace haptic::test {
+namespace {
+
+namespace fs = std::filesystem;
+using hvk::MemoryUse;
+
+struct Table {
+  std::string name;
+  VkPhysicalDeviceMemoryProperties props{};
+  std::vector<VkDeviceSize> available;  // per heap, from the report's budget; empty when none
+};
+
+// ctest says where the sources are; run by hand, this file's path as the compiler saw it, which
+// CMake gives relative to the folder the test program is built in.
+fs::path data_dir() {
+  const char* src = std::getenv("HAPTIC_SOURCE");
+  const fs::path tests = src && *src ? fs::path(src) / "tests"
+                                     : fs::read_symlink("/proc/self/exe").parent_path() /
+                                           fs::path(__FILE__).parent_path();
+  return tests / "data" / "vulkan_memory";
+}
+
+// A size as the report gives it: bytes, or the "6144 MiB" / "7.75 GiB" a DXVK log prints.
+VkDeviceSize bytes_of(const nlohmann::json& v) {
+  if (v.is_number()) return v.get<VkDeviceSize>();
+  const std::string s = v.get<std::string>();
+  const double n = std::stod(s);
+  const double unit = s.find("GiB") != std::string::npos ? double(1ull << 30)
+                      : s.find("MiB") != std::string::npos ? double(1ull << 20)
+                                                           : 1.0;
+  return VkDeviceSize(std::llround(n * unit));
+}
+
+Table load(const std::string& file) {
+  std::ifstream in(data_dir() / file);
+  if (!in) throw std::runtime_error("missing test table " + (data_dir() / file).string());
+  const auto j = nlohmann::json::parse(in);
+  Table t;
+  t.name = j.at("device").get<std::string>();
+  EXPECT_FALSE(j.at("source").get<std::string>().empty()) << file;
+  const auto& heaps = j.at("memoryHeaps");
+  const auto& types = j.at("memoryTypes");
+  t.props.memoryHeapCount = uint32_t(heaps.size());
+  t.props.memoryTypeCount = uint32_t(types.size());
+  bool budgets = true;
+  for (size_t i = 0; i < heaps.size(); ++i) {
+    t.props.memoryHeaps[i].size = bytes_of(heaps[i].at("size"));
+    t.props.memoryHeaps[i].flags = heaps[i].at("flags").get<uint32_t>();
+    budgets = budgets && heaps[i].contains("budget");
+  }
+  for (size_t i = 0; i < types.size(); ++i) {
+    t.props.memoryTypes[i].heapIndex = types[i].at("heapIndex").get<uint32_t>();
+    t.props.memoryTypes[i].propertyFlags = types[i].at("propertyFlags").get<uint32_t>();
+  }
+  if (budgets)
+    for (const auto& h : heaps)
+      t.available.push_back(bytes_of(h.at("budget")) -
+                            (h.contains("usage") ? bytes_of(h.at("usage")) : 0));
+  return t;
+}
+
+hvk::MemoryChoice pick(const Table& t, MemoryUse use, VkDeviceSize bytes = 64ull << 20,
+                       bool forbid_mapping = false, bool with_budget = false) {
+  hvk::MemoryRequest r;
+  r.use = use;
+  r.bytes = bytes;
+  r.forbid_device_mapping = forbid_mapping;
+  return hvk::choose_memory(t.props, with_budget ? std::span<const VkDeviceSize>(t.available)
+                                                 : std::span<const VkDeviceSize>(),
+                            r);
+}
+
+VkMemoryPropertyFlags flags(const Table& t, const hvk::MemoryChoice& c) {
+  return t.props.memoryTypes[c.type].propertyFlags;
+}
+
+constexpr VkMemoryPropertyFlags kDL = VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT;
+constexpr VkMemoryPropertyFlags kHost =
+    VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT;
+constexpr VkMemoryPropertyFlags kCached = VK_MEMORY_PROPERTY_HOST_CACHED_BIT;
+constexpr VkDeviceSize MiB = 1ull << 20, GiB = 1ull << 30;
+
+// Properties every table must give: device data in the largest device-local heap, host access
+// only to host-visible coherent memory, never lazily allocated or protected memory.
+TEST(MemoryChoice, EveryTableKeepsTheInvariants) {
+  size_t n = 0;
+  for (const auto& e : fs::directory_iterator(data_dir())) {
+    if (e.path().extension() != ".json") continue;
+    ++n;
+    const Table t = load(e.path().filename().string());
+    SCOPED_TRACE(t.name);
+    VkDeviceSize biggest = 0;
+    for (uint32_t h = 0; h < t.props.memoryHeapCount; ++h)
+      if (t.props.memoryHeaps[h].flags & VK_MEMORY_HEAP_DEVICE_LOCAL_BIT)
+        biggest = std::max(biggest, t.props.memoryHeaps[h].size);
+    for (bool forbid : {false, true}) {
+      const auto d = pick(t, MemoryUse::device, 64 * MiB, forbid);
+      ASSERT_TRUE(d.fits) << d.why;
+      EXPECT_TRUE(flags(t, d) & kDL);
+      EXPECT_EQ(t.props.memoryHeaps[d.heap].size, biggest);
+      if (forbid) {
+        EXPECT_FALSE(d.map);
+      }
+      if (d.map) {
+        EXPECT_EQ(flags(t, d) & kHost, kHost);
+      }
+    }
+    for (MemoryUse u : {MemoryUse::upload, MemoryUse::readback}) {
+      const auto s = pick(t, u);
+      ASSERT_TRUE(s.fits) << s.why;
+      EXPECT_TRUE(s.map);
+      EXPECT_EQ(flags(t, s) & kHost, kHost);
+    }
+    for (MemoryUse u : {MemoryUse::device, MemoryUse::upload, MemoryUse::readback})
+      EXPECT_FALSE(flags(t, pick(t, u)) &
+                   (VK_MEMORY_PROPERTY_LAZILY_ALLOCATED_BIT | VK_MEMORY_PROPERTY_PROTECTED_BIT));
+  }
+  EXPECT_GE(n, 8u) << data_dir();
+}
+
+TEST(MemoryChoice, NvidiaWithoutResizableBar) {
+  const Table t = load("nvidia_geforce_gtx_1060.json");
+  // Weights in the 6 GiB device-local heap, never the 246 MiB BAR type (10) the old
+  // "first DEVICE_LOCAL|HOST_VISIBLE" rule picked.
+  const auto w = pick(t, MemoryUse::device, 2500 * MiB);
+  ASSERT_TRUE(w.fits) << w.why;
+  EXPECT_EQ(w.type, 7u);
+  EXPECT_EQ(w.heap, 0u);
+  EXPECT_FALSE(w.map);
+  // Staging in system memory (heap 1): uploads write-combined, readbacks host-cached.
+  const auto up = pick(t, MemoryUse::upload);
+  EXPECT_EQ(up.type, 8u);
+  EXPECT_EQ(up.heap, 1u);
+  const auto rb = pick(t, MemoryUse::readback);
+  EXPECT_EQ(rb.type, 9u);
+  EXPECT_TRUE(flags(t, rb) & kCached);
+  // More than the card holds: one answer with the numbers, no spill into system memory.
+  const auto big = pick(t, MemoryUse::device, 7 * GiB);
+  EXPECT_FALSE(big.fits);
+  EXPECT_EQ(big.heap, 0u);
+  EXPECT_EQ(big.available, 6144 * MiB);
+  EXPECT_NE(big.why.find(std::to_string(7 * GiB)), std::string::npos) << big.why;
+  EXPECT_NE(big.why.find("6144.0 MiB"), std::string::npos) << big.why;
+}
+
+TEST(MemoryChoice, AmdDiscreteWith256MiBDeviceLocalHostVisibleHeap) {
+  for (const char* file : {"amd_radeon_rx_580_radv.json", "amd_radv_polaris10_2022.json"}) {
+    const Table t = load(file);
+    SCOPED_TRACE(t.name);
+    const auto w = pick(t, MemoryUse::device, 2500 * MiB);
+    ASSERT_TRUE(w.fits) << w.why;
+    EXPECT_EQ(w.type, 0u);
+    EXPECT_EQ(w.heap, 0u);
+    EXPECT_FALSE(w.map);
+    const auto up = pick(t, MemoryUse::upload);
+    EXPECT_EQ(up.heap, 1u);
+    EXPECT_EQ(flags(t, up), kHost);  // system memory, uncached: not the 256 MiB heap
+    const auto rb = pick(t, MemoryUse::readback);
+    EXPECT_EQ(rb.heap, 1u);
+    EXPECT_EQ(flags(t, rb), kHost | kCached);
+  }
+  const Table rx = load("amd_radeon_rx_580_radv.json");
+  EXPECT_EQ(pick(rx, MemoryUse::upload).type, 2u);
+  EXPECT_EQ(pick(rx, MemoryUse::readback).type, 5u);
+}
+
+TEST(MemoryChoice, BudgetSmallerThanTheRequest) {
+  // The RX 580's log: heap 0 is 7.75 GiB with 7.11 GiB left in its budget.
+  const Table t = load("amd_radeon_rx_580_radv.json");
+  ASSERT_EQ(t.available.size(), 3u);
+  EXPECT_TRUE(pick(t, MemoryUse::device, 7 * GiB, false, true).fits);
+  const auto c = pick(t, MemoryUse::device, VkDeviceSize(7.5 * GiB), false, true);
+  EXPECT_FALSE(c.fits);  // fits the heap, not the budget
+  EXPECT_TRUE(pick(t, MemoryUse::device, VkDeviceSize(7.5 * GiB)).fits);
+  EXPECT_TRUE(c.from_budget);
+  EXPECT_EQ(c.available, t.available[0]);
+  EXPECT_NE(c.why.find(std::to_string(VkDeviceSize(7.5 * GiB))), std::string::npos) << c.why;
+  EXPECT_NE(c.why.find(std::to_string(t.available[0])), std::string::npos) << c.why;
+  EXPECT_NE(c.why.find("budget"), std::string::npos) << c.why;
+  // Staging that does not fit its best heap moves to the next that has room: here the 123 MiB
+  // left of the BAR heap is the only host-visible memory outside a full system heap.
+  std::vector<VkDeviceSize> full = t.available;
+  full[1] = 0;
+  hvk::MemoryRequest r{MemoryUse::upload, 64 * MiB};
+  const auto moved = hvk::choose_memory(t.props, full, r);
+  ASSERT_TRUE(moved.fits) << moved.why;
+  EXPECT_EQ(moved.heap, 2u);
+  r.bytes = 200 * MiB;
+  EXPECT_FALSE(hvk::choose_memory(t.props, full, r).fits);
+}
+
+TEST(MemoryChoice, IntegratedAndCpuDevicesMapDeviceMemory) {
+  for (const char* file : {"intel_uhd_630_mesa.json", "lavapipe.json", "swiftshader.json"}) {
+    const Table t = load(file);
+    SCOPED_TRACE(t.name);
+    // One memory, one type: device data mapped, so transfers need no staging (today's lavapipe
+    // behaviour); the staging types are the same type.
+    const auto w = pick(t, MemoryUse::device);
+    EXPECT_EQ(w.type, 0u);
+    EXPECT_TRUE(w.map);
+    EXPECT_EQ(pick(t, MemoryUse::upload).type, 0u);
+    EXPECT_EQ(pick(t, MemoryUse::readback).type, 0u);
+    // Forbidden to map (the GPU profile): same memory, taken through staging.
+    const auto g = pick(t, MemoryUse::device, 64 * MiB, true);
+    EXPECT_EQ(g.type, 0u);
+    EXPECT_FALSE(g.map);
+  }
+  const Table lvp = load("lavapipe.json");
+  const auto big = pick(lvp, MemoryUse::device, 3 * GiB);
+  EXPECT_FALSE(big.fits);
+  EXPECT_NE(big.why.find("holds " + std::to_string(2 * GiB) + " bytes"), std::string::npos)
+      << big.why;
+}
+
+TEST(MemoryChoice, AppleThroughMoltenVK) {
+  const Table t = load("apple_m1_moltenvk.json");
+  // Unified memory: device data in the shared, coherent, cached type (1), not the private one
+  // (0) that would need staging, nor the non-coherent one (2) the engine would have to flush.
+  const auto w = pick(t, MemoryUse::device);
+  EXPECT_EQ(w.type, 1u);
+  EXPECT_TRUE(w.map);
+  EXPECT_EQ(pick(t, MemoryUse::device, 64 * MiB, true).type, 0u);  // private when unmapped
+  EXPECT_EQ(pick(t, MemoryUse::upload).type, 1u);
+  EXPECT_EQ(pick(t, MemoryUse::readback).type, 1u);
+  // Its budget (10.67 GiB of 16 GiB) is the limit when the caller passes it.
+  EXPECT_TRUE(pick(t, MemoryUse::device, 12 * GiB).fits);
+  const auto c = pick(t, MemoryUse::device, 12 * GiB, false, true);
+  EXPECT_FALSE(c.fits);
+  EXPECT_EQ(c.available, 11453251584ull - 65536ull);
+}
+
+TEST(MemoryChoice, MaliHasNoCoherentCachedType) {
+  const Table t = load("arm_mali_g52_vortek.json");
+  // Type 1 is cached but not coherent, type 2 lazily allocated: everything lands in type 0.
+  for (MemoryUse u : {MemoryUse::device, MemoryUse::upload, MemoryUse::readback}) {
+    const auto c = pick(t, u);
+    EXPECT_EQ(c.type, 0u) << hvk::memory_use_name(u);
+    EXPECT_TRUE(c.map);
+  }
+}
+
+TEST(MemoryChoice, AmdApuWithA256MiBCarveOut) {
+  const Table t = load("amd_ryzen_7950x_igpu_windows.json");
+  // AMD's device-coherent/uncached types (4-7) are never taken: they are debugging memory.
+  const auto w = pick(t, MemoryUse::device);
+  EXPECT_EQ(w.type, 0u);
+  EXPECT_FALSE(w.map);  // heap 0 has no host-visible type; heap 2's is another 256 MiB window
+  EXPECT_EQ(pick(t, MemoryUse::upload).type, 1u);
+  EXPECT_EQ(pick(t, MemoryUse::readback).type, 3u);
+  // The driver calls only 256 MiB device-local; a model of gigabytes is then refused with the
+  // numbers (the 15 GiB of system memory the iGPU reads just as fast is not used for device
+  // data: see the report on issue 23).
+  const auto big = pick(t, MemoryUse::device, 2500 * MiB);
+  EXPECT_FALSE(big.fits);
+  EXPECT_NE(big.why.find("256.0 MiB"), std::string::npos) << big.why;
+}
+
+TEST(MemoryChoice, BufferTypeBitsAreRespected) {
+  const Table t = load("nvidia_geforce_gtx_1060.json");
+  hvk::MemoryRequest r{MemoryUse::readback, MiB};
+  r.type_bits = ~(1u << 9);  // the cached type is not allowed for this buffer
+  EXPECT_EQ(hvk::choose_memory(t.props, {}, r).type, 8u);
+  r.type_bits = 1u << 7;  // only device-local memory: nothing to stage through
+  const auto c = hvk::choose_memory(t.props, {}, r);
+  EXPECT_FALSE(c.fits);
+  EXPECT_NE(c.why.find("no memory type"), std::string::npos) << c.why;
+}
+
+}  // namespace
+}  // namespace haptic::test
