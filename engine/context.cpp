@@ -240,6 +240,7 @@ uint32_t Context::choose_device(const std::vector<DeviceInfo>& devices,
 
 Context::Context(const ContextOptions& options) {
   validating_ = options.validate ? *options.validate : env_flag("HAPTIC_VK_VALIDATE");
+  forbid_device_mapping_ = options.forbid_device_mapping;
   bool debug_utils = false;
   instance_ = make_instance(validating_, &debug_utils);
   try {
@@ -315,6 +316,12 @@ Context::Context(const ContextOptions& options) {
       exts.push_back(VK_NV_COOPERATIVE_MATRIX_EXTENSION_NAME);
       if (info_.api_version < VK_API_VERSION_1_2) exts.push_back(VK_KHR_VULKAN_MEMORY_MODEL_EXTENSION_NAME);
     }
+    // What each heap has left, where the driver says: the memory-type choice keeps allocations
+    // inside it (engine/memory_choice.h). Querying it needs the extension enabled.
+    const bool budget = info_.api_version >= VK_API_VERSION_1_1 &&
+                        vkGetPhysicalDeviceMemoryProperties2 &&
+                        has_device_extension(physical_, VK_EXT_MEMORY_BUDGET_EXTENSION_NAME);
+    if (budget) exts.push_back(VK_EXT_MEMORY_BUDGET_EXTENSION_NAME);
     VkPhysicalDeviceFeatures2 f2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2};
     f2.pNext = &s16;
     VkDeviceCreateInfo di{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
@@ -325,6 +332,16 @@ Context::Context(const ContextOptions& options) {
     di.ppEnabledExtensionNames = exts.data();
     HVK_CHECK(vkCreateDevice(physical_, &di, nullptr, &device_));
     vkGetDeviceQueue(device_, queue_family_, 0, &queue_);
+    if (budget) {
+      VkPhysicalDeviceMemoryBudgetPropertiesEXT b{
+          VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_MEMORY_BUDGET_PROPERTIES_EXT};
+      VkPhysicalDeviceMemoryProperties2 m2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_MEMORY_PROPERTIES_2};
+      m2.pNext = &b;
+      vkGetPhysicalDeviceMemoryProperties2(physical_, &m2);
+      for (uint32_t h = 0; h < m2.memoryProperties.memoryHeapCount; ++h)
+        budget_at_open_.push_back(b.heapBudget[h] > b.heapUsage[h] ? b.heapBudget[h] - b.heapUsage[h]
+                                                                   : 0);
+    }
     VkFenceCreateInfo fi{VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
     HVK_CHECK(vkCreateFence(device_, &fi, nullptr, &fence_));
     g_live_instance.store(instance_);
@@ -348,18 +365,20 @@ Context::~Context() {
   if (instance_) vkDestroyInstance(instance_, nullptr);
 }
 
-uint32_t Context::memory_type(uint32_t type_bits, VkMemoryPropertyFlags required,
-                              VkMemoryPropertyFlags preferred) const {
-  int fallback = -1;
-  for (uint32_t i = 0; i < memory_.memoryTypeCount; ++i) {
-    if (!(type_bits & (1u << i))) continue;
-    VkMemoryPropertyFlags f = memory_.memoryTypes[i].propertyFlags;
-    if ((f & required) != required) continue;
-    if ((f & preferred) == preferred) return i;
-    if (fallback < 0) fallback = static_cast<int>(i);
+std::vector<VkDeviceSize> Context::heap_available() const {
+  std::vector<VkDeviceSize> left = budget_at_open_;
+  for (size_t h = 0; h < left.size(); ++h) {
+    const VkDeviceSize used = allocated_[h].load();
+    left[h] = left[h] > used ? left[h] - used : 0;
   }
-  if (fallback < 0) throw Error("no Vulkan memory type with the required properties");
-  return static_cast<uint32_t>(fallback);
+  return left;
+}
+
+void Context::count_allocation(uint32_t heap, VkDeviceSize bytes, bool freed) const {
+  if (freed)
+    allocated_[heap].fetch_sub(bytes);
+  else
+    allocated_[heap].fetch_add(bytes);
 }
 
 void Context::create_command_buffer(VkCommandPool* pool, VkCommandBuffer* cmd) const {

@@ -4,6 +4,8 @@
 // by HAPTIC_VK_DEVICE.
 #include "engine/vk.h"
 
+#include <array>
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -39,6 +41,9 @@ struct DeviceInfo {
 struct ContextOptions {
   std::optional<uint32_t> device_index;  // else HAPTIC_VK_DEVICE, else by type
   std::optional<bool> validate;          // else HAPTIC_VK_VALIDATE=1
+  // Never map device memory, even where it is free (the GPU profile's choice on a CPU device):
+  // device data stays unmapped and every transfer goes through staging.
+  bool forbid_device_mapping = false;
 };
 
 // Messages the validation layer reported (warnings and errors) since the process started.
@@ -66,11 +71,14 @@ class Context {
   const VkPhysicalDeviceLimits& limits() const { return limits_; }
   const VkPhysicalDeviceMemoryProperties& memory() const { return memory_; }
   bool validating() const { return validating_; }
+  bool forbid_device_mapping() const { return forbid_device_mapping_; }
 
-  // A memory type with all of `required` among `type_bits`, preferring one that also has
-  // `preferred`; throws when none exists.
-  uint32_t memory_type(uint32_t type_bits, VkMemoryPropertyFlags required,
-                       VkMemoryPropertyFlags preferred = 0) const;
+  // Per heap, the bytes this context may still allocate: VK_EXT_memory_budget's budget less
+  // usage, read once when the device opened, less what Blocks allocated since. Empty when the
+  // device has no budget extension (then a heap's size is the only limit).
+  std::vector<VkDeviceSize> heap_available() const;
+  // Blocks report their allocations here, so heap_available() stays current.
+  void count_allocation(uint32_t heap, VkDeviceSize bytes, bool freed) const;
 
   // A resettable command pool on the compute queue with one primary buffer in it (the caller
   // destroys the pool, which frees the buffer).
@@ -91,6 +99,9 @@ class Context {
   VkPhysicalDeviceLimits limits_{};
   VkPhysicalDeviceMemoryProperties memory_{};
   bool validating_ = false;
+  bool forbid_device_mapping_ = false;
+  std::vector<VkDeviceSize> budget_at_open_;  // per heap; empty without VK_EXT_memory_budget
+  mutable std::array<std::atomic<VkDeviceSize>, VK_MAX_MEMORY_HEAPS> allocated_{};
 };
 
 }  // namespace hvk

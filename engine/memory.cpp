@@ -14,7 +14,7 @@ Slice Slice::sub(VkDeviceSize byte_offset, VkDeviceSize bytes) const {
   return s;
 }
 
-Block::Block(const Context& ctx, VkDeviceSize size, bool host_visible) : ctx_(ctx), size_(size) {
+Block::Block(const Context& ctx, VkDeviceSize size, MemoryUse use) : ctx_(ctx), size_(size) {
   VkBufferCreateInfo bi{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
   bi.size = size;
   // Texel-buffer use lets a kernel read a buffer through a view (recorder.h: in_texels).
@@ -25,41 +25,45 @@ Block::Block(const Context& ctx, VkDeviceSize size, bool host_visible) : ctx_(ct
   HVK_CHECK(vkCreateBuffer(ctx.device(), &bi, nullptr, &buffer_));
   VkMemoryRequirements req;
   vkGetBufferMemoryRequirements(ctx.device(), buffer_, &req);
-  VkMemoryPropertyFlags required =
-      host_visible ? VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT
-                   : VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT;
-  // Device-local memory that is also host-visible (CPU devices, integrated GPUs) is mapped so
-  // transfers skip the staging copy.
-  VkMemoryPropertyFlags preferred =
-      host_visible ? VkMemoryPropertyFlags(VK_MEMORY_PROPERTY_HOST_CACHED_BIT)
-                   : VkMemoryPropertyFlags(VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT |
-                                           VK_MEMORY_PROPERTY_HOST_COHERENT_BIT);
-  VkMemoryAllocateInfo ai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
-  ai.allocationSize = req.size;
-  ai.memoryTypeIndex = ctx.memory_type(req.memoryTypeBits, required, preferred);
-  // More than the whole heap can never succeed; some drivers (CPU devices) would still try to
-  // reserve it from the system, so refuse here with the same message.
-  const VkDeviceSize heap =
-      ctx.memory().memoryHeaps[ctx.memory().memoryTypes[ai.memoryTypeIndex].heapIndex].size;
-  VkResult r = req.size > heap ? VK_ERROR_OUT_OF_DEVICE_MEMORY
-                               : vkAllocateMemory(ctx.device(), &ai, nullptr, &memory_);
+  MemoryRequest want;
+  want.use = use;
+  want.bytes = req.size;
+  want.type_bits = req.memoryTypeBits;
+  want.forbid_device_mapping = ctx.forbid_device_mapping();
+  const std::vector<VkDeviceSize> left = ctx.heap_available();
+  const MemoryChoice choice = choose_memory(ctx.memory(), left, want);
+  // A request beyond the heap or its budget is refused here rather than tried: some drivers
+  // (CPU devices) would still reserve it from the system, others fail late or page.
+  VkResult r = VK_ERROR_OUT_OF_DEVICE_MEMORY;
+  if (choice.fits) {
+    VkMemoryAllocateInfo ai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
+    ai.allocationSize = req.size;
+    ai.memoryTypeIndex = choice.type;
+    r = vkAllocateMemory(ctx.device(), &ai, nullptr, &memory_);
+  }
   if (r != VK_SUCCESS) {
     vkDestroyBuffer(ctx.device(), buffer_, nullptr);
+    const std::string what =
+        choice.fits ? std::string(result_name(r)) + " from heap " + std::to_string(choice.heap) +
+                          " (" + std::to_string(choice.available) + " bytes " +
+                          (choice.from_budget ? "left in its budget)" : "in the heap)")
+                    : choice.why;
     throw Error("cannot allocate " + std::to_string(size >> 20) + " MiB of Vulkan memory on '" +
-                ctx.info().name + "' (" + result_name(r) + "; device-local heaps hold " +
-                std::to_string(ctx.info().device_local_bytes >> 20) +
-                " MiB): try fp16 weights, a smaller batch, or --backend cpu");
+                ctx.info().name + "': " + what + "; try fp16 weights, a smaller batch, or " +
+                "--backend cpu");
   }
   HVK_CHECK(vkBindBufferMemory(ctx.device(), buffer_, memory_, 0));
-  VkMemoryPropertyFlags got = ctx.memory().memoryTypes[ai.memoryTypeIndex].propertyFlags;
-  if ((got & VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT) && (got & VK_MEMORY_PROPERTY_HOST_COHERENT_BIT))
-    HVK_CHECK(vkMapMemory(ctx.device(), memory_, 0, VK_WHOLE_SIZE, 0, &mapped_));
+  heap_ = choice.heap;
+  allocated_ = req.size;
+  ctx.count_allocation(heap_, allocated_, false);
+  if (choice.map) HVK_CHECK(vkMapMemory(ctx.device(), memory_, 0, VK_WHOLE_SIZE, 0, &mapped_));
 }
 
 Block::~Block() {
   if (mapped_) vkUnmapMemory(ctx_.device(), memory_);
   vkDestroyBuffer(ctx_.device(), buffer_, nullptr);
   vkFreeMemory(ctx_.device(), memory_, nullptr);
+  ctx_.count_allocation(heap_, allocated_, true);
 }
 
 Arena::Arena(const Context& ctx, VkDeviceSize block_bytes)
@@ -85,7 +89,8 @@ Slice Arena::alloc(VkDeviceSize bytes) {
     ++current_;
     cursor_ = 0;
   }
-  blocks_.push_back(std::make_unique<Block>(ctx_, std::max(bytes, block_bytes_), false));
+  blocks_.push_back(
+      std::make_unique<Block>(ctx_, std::max(bytes, block_bytes_), MemoryUse::device));
   current_ = blocks_.size() - 1;
   cursor_ = 0;
   return alloc(bytes);
@@ -103,9 +108,15 @@ VkDeviceSize Arena::bytes_reserved() const {
   return s;
 }
 
-Transfer::Transfer(const Context& ctx, VkDeviceSize staging_bytes) : ctx_(ctx) {
-  staging_ = std::make_unique<Block>(ctx, staging_bytes, true);
+Transfer::Transfer(const Context& ctx, VkDeviceSize staging_bytes)
+    : ctx_(ctx), staging_bytes_(staging_bytes) {
   ctx.create_command_buffer(&pool_, &cmd_);
+}
+
+Block& Transfer::staging(MemoryUse use) {
+  std::unique_ptr<Block>& b = use == MemoryUse::upload ? upload_ : readback_;
+  if (!b) b = std::make_unique<Block>(ctx_, staging_bytes_, use);
+  return *b;
 }
 
 Transfer::~Transfer() { vkDestroyCommandPool(ctx_.device(), pool_, nullptr); }
@@ -129,10 +140,11 @@ void Transfer::upload(const Slice& dst, const void* src, VkDeviceSize bytes) {
     return;
   }
   const char* p = static_cast<const char*>(src);
+  Block& staging = this->staging(MemoryUse::upload);
   for (VkDeviceSize done = 0; done < bytes;) {
-    VkDeviceSize n = std::min(bytes - done, staging_->size());
-    std::memcpy(staging_->mapped(), p + done, n);
-    copy(staging_->buffer(), 0, dst.buffer, dst.offset + done, n);
+    VkDeviceSize n = std::min(bytes - done, staging.size());
+    std::memcpy(staging.mapped(), p + done, n);
+    copy(staging.buffer(), 0, dst.buffer, dst.offset + done, n);
     done += n;
   }
 }
@@ -144,10 +156,11 @@ void Transfer::download(const Slice& src, void* dst, VkDeviceSize bytes) {
     return;
   }
   char* p = static_cast<char*>(dst);
+  Block& staging = this->staging(MemoryUse::readback);
   for (VkDeviceSize done = 0; done < bytes;) {
-    VkDeviceSize n = std::min(bytes - done, staging_->size());
-    copy(src.buffer, src.offset + done, staging_->buffer(), 0, n);
-    std::memcpy(p + done, staging_->mapped(), n);
+    VkDeviceSize n = std::min(bytes - done, staging.size());
+    copy(src.buffer, src.offset + done, staging.buffer(), 0, n);
+    std::memcpy(p + done, staging.mapped(), n);
     done += n;
   }
 }

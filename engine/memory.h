@@ -3,6 +3,7 @@
 // filled once and reset as a whole (the activations of a window reuse the same memory every
 // window), so nothing is allocated on the hot path.
 #include "engine/context.h"
+#include "engine/memory_choice.h"
 
 #include <cstdint>
 #include <memory>
@@ -10,8 +11,8 @@
 
 namespace hvk {
 
-// A range of one device buffer. `mapped` is non-null when the memory is host-visible (lavapipe,
-// integrated GPUs), so transfers can skip the staging copy.
+// A range of one device buffer. `mapped` is non-null when the memory is mapped (lavapipe,
+// integrated GPUs: see engine/memory_choice.h), so transfers can skip the staging copy.
 struct Slice {
   VkBuffer buffer = VK_NULL_HANDLE;
   VkDeviceSize offset = 0;
@@ -22,9 +23,12 @@ struct Slice {
   Slice sub(VkDeviceSize byte_offset, VkDeviceSize bytes) const;
 };
 
+// One buffer in the memory type engine/memory_choice.h picks for `use`. An allocation that does
+// not fit the heap (or its budget) throws one hvk::Error naming the bytes needed and what the
+// heap holds.
 class Block {
  public:
-  Block(const Context& ctx, VkDeviceSize size, bool host_visible);
+  Block(const Context& ctx, VkDeviceSize size, MemoryUse use);
   ~Block();
   Block(const Block&) = delete;
   Block& operator=(const Block&) = delete;
@@ -37,6 +41,8 @@ class Block {
   VkBuffer buffer_ = VK_NULL_HANDLE;
   VkDeviceMemory memory_ = VK_NULL_HANDLE;
   VkDeviceSize size_ = 0;
+  VkDeviceSize allocated_ = 0;  // the driver's size, counted against the heap's budget
+  uint32_t heap_ = 0;
   void* mapped_ = nullptr;
 };
 
@@ -60,9 +66,10 @@ class Arena {
   VkDeviceSize used_ = 0;
 };
 
-// Host <-> device copies. Host-visible slices are copied directly; others go through a staging
-// buffer and a one-off submit. Both wait for completion, so they belong outside a window's
-// recording (weights once, images before, outputs after).
+// Host <-> device copies. Mapped slices are copied directly; others go through a staging buffer
+// (one for uploads, one for readbacks, each made when first needed) and a one-off submit. Both
+// wait for completion, so they belong outside a window's recording (weights once, images
+// before, outputs after).
 class Transfer {
  public:
   explicit Transfer(const Context& ctx, VkDeviceSize staging_bytes = 64ull << 20);
@@ -75,8 +82,10 @@ class Transfer {
  private:
   void copy(VkBuffer from, VkDeviceSize from_off, VkBuffer to, VkDeviceSize to_off,
             VkDeviceSize bytes);
+  Block& staging(MemoryUse use);
   const Context& ctx_;
-  std::unique_ptr<Block> staging_;
+  VkDeviceSize staging_bytes_;
+  std::unique_ptr<Block> upload_, readback_;
   VkCommandPool pool_ = VK_NULL_HANDLE;
   VkCommandBuffer cmd_ = VK_NULL_HANDLE;
 };

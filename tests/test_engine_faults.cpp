@@ -52,7 +52,8 @@ TEST(EngineFaults, ArenaBeyondTheDeviceHeap) {
 TEST(EngineFaults, BlockLargerThanTheHeap) {
   hvk::Context ctx(quiet());
   const VkDeviceSize heap = ctx.info().device_local_bytes;
-  const std::string e = error_of([&] { hvk::Block b(ctx, heap + (VkDeviceSize(1) << 30), false); });
+  const std::string e =
+      error_of([&] { hvk::Block b(ctx, heap + (VkDeviceSize(1) << 30), hvk::MemoryUse::device); });
   EXPECT_NE(e.find("cannot allocate"), std::string::npos) << e;
   EXPECT_NE(e.find(ctx.info().name), std::string::npos) << e;
   EXPECT_NE(e.find("--backend cpu"), std::string::npos) << e;

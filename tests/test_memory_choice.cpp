@@ -1,5 +1,8 @@
 // The memory-type choice (engine/memory_choice.h) against the memory tables of real devices,
-// kept with their sources in tests/data/vulkan_memory/.
+// kept with their sources in tests/data/vulkan_memory/, and the choice wired into the engine:
+// an allocation that does not fit is one error with the numbers, and device memory that may not
+// be mapped takes the staging path.
+#include "engine/memory.h"
 #include "engine/memory_choice.h"
 #include "tests/testutil.h"
 
@@ -276,6 +279,60 @@ TEST(MemoryChoice, BufferTypeBitsAreRespected) {
   const auto c = hvk::choose_memory(t.props, {}, r);
   EXPECT_FALSE(c.fits);
   EXPECT_NE(c.why.find("no memory type"), std::string::npos) << c.why;
+}
+
+// The choice wired in: on this machine's device (lavapipe or SwiftShader), by default device
+// memory is mapped as before; forbidden to map, the same arena and transfers go through the
+// upload and readback staging buffers, in chunks of a small staging size.
+TEST(MemoryChoiceEngine, DeviceMemoryMappedByDefaultOnCpuDevices) {
+  if (vk().info().type != "cpu" && vk().info().type != "integrated")
+    GTEST_SKIP() << "a " << vk().info().type << " device maps device memory only with a big BAR";
+  hvk::Arena arena(vk(), 1 << 20);
+  EXPECT_NE(arena.alloc(100).mapped, nullptr);
+}
+
+TEST(MemoryChoiceEngine, UnmappedDeviceMemoryGoesThroughStaging) {
+  hvk::ContextOptions o;
+  o.forbid_device_mapping = true;
+  hvk::Context ctx(o);
+  hvk::Arena arena(ctx, 1 << 20);
+  hvk::Transfer xfer(ctx, 4096);
+  const auto v = random_floats(10001, 7);
+  const VkDeviceSize bytes = v.size() * 4;
+  auto a = arena.alloc(3);
+  auto b = arena.alloc(bytes);
+  EXPECT_EQ(a.mapped, nullptr);
+  EXPECT_EQ(b.mapped, nullptr);
+  xfer.upload(b, v.data(), bytes);
+  std::vector<float> back(v.size());
+  xfer.download(b, back.data(), bytes);
+  EXPECT_EQ(back, v);
+  const char three[3] = {'a', 'b', 'c'};
+  char got[3] = {};
+  xfer.upload(a, three, 3);
+  xfer.download(a, got, 3);
+  EXPECT_EQ(std::string(got, 3), "abc");
+}
+
+TEST(MemoryChoiceEngine, BeyondTheHeapIsOneErrorWithTheNumbers) {
+  hvk::ContextOptions o;
+  o.validate = false;  // the request is invalid by design
+  hvk::Context ctx(o);
+  VkDeviceSize heap = 0;  // the main device-local heap, where device data goes
+  for (uint32_t h = 0; h < ctx.memory().memoryHeapCount; ++h)
+    if (ctx.memory().memoryHeaps[h].flags & VK_MEMORY_HEAP_DEVICE_LOCAL_BIT)
+      heap = std::max(heap, ctx.memory().memoryHeaps[h].size);
+  std::string e;
+  try {
+    hvk::Block blk(ctx, heap + GiB, MemoryUse::device);
+  } catch (const hvk::Error& err) {
+    e = err.what();
+  }
+  EXPECT_NE(e.find("cannot allocate"), std::string::npos) << e;
+  // What the heap holds, or (where the driver gives budgets) what is left of it.
+  EXPECT_TRUE(e.find("holds " + std::to_string(heap)) != std::string::npos ||
+              e.find("left in its budget") != std::string::npos) << e;
+  EXPECT_NE(e.find(ctx.info().name), std::string::npos) << e;
 }
 
 }  // namespace
