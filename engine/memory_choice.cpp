@@ -66,8 +66,9 @@ std::vector<Candidate> candidates(const VkPhysicalDeviceMemoryProperties& p,
       std::vector<uint32_t> mapped;
       for (uint32_t t : in_heap)
         if (has(flags(t), kHostAccess)) mapped.push_back(t);
-      std::stable_sort(mapped.begin(), mapped.end(),
-                       [&](uint32_t a, uint32_t b) { return (flags(a) & kCached) > (flags(b) & kCached); });
+      std::stable_sort(mapped.begin(), mapped.end(), [&](uint32_t a, uint32_t b) {
+        return (flags(a) & kCached) > (flags(b) & kCached);
+      });
       for (uint32_t t : mapped) out.push_back({t, true});
     }
     // Unmapped: the plain device-local type first, so a host-visible one is not used for nothing.
@@ -90,7 +91,8 @@ std::vector<Candidate> candidates(const VkPhysicalDeviceMemoryProperties& p,
     const bool local = flags(t) & kDeviceLocal, cached = flags(t) & kCached;
     return upload ? std::make_tuple(local, cached) : std::make_tuple(!cached, local);
   };
-  std::stable_sort(host.begin(), host.end(), [&](uint32_t a, uint32_t b) { return key(a) < key(b); });
+  std::stable_sort(host.begin(), host.end(),
+                   [&](uint32_t a, uint32_t b) { return key(a) < key(b); });
   for (uint32_t t : host) out.push_back({t, true});
   return out;
 }
