@@ -130,7 +130,7 @@ TEST(MemoryChoice, EveryTableKeepsTheInvariants) {
       EXPECT_FALSE(flags(t, pick(t, u)) &
                    (VK_MEMORY_PROPERTY_LAZILY_ALLOCATED_BIT | VK_MEMORY_PROPERTY_PROTECTED_BIT));
   }
-  EXPECT_GE(n, 8u) << data_dir();
+  EXPECT_GE(n, 10u) << data_dir();
 }
 
 TEST(MemoryChoice, NvidiaWithoutResizableBar) {
@@ -177,6 +177,24 @@ TEST(MemoryChoice, AmdDiscreteWith256MiBDeviceLocalHostVisibleHeap) {
   const Table rx = load("amd_radeon_rx_580_radv.json");
   EXPECT_EQ(pick(rx, MemoryUse::upload).type, 2u);
   EXPECT_EQ(pick(rx, MemoryUse::readback).type, 5u);
+}
+
+TEST(MemoryChoice, AmdDiscreteWithResizableBar) {
+  const Table t = load("amd_radv_sienna_cichlid_rebar.json");
+  // The host-visible device-local type (2) is in the 16 GiB VRAM heap itself: mapping the weights
+  // costs nothing, so they are mapped and uploaded without staging.
+  const auto w = pick(t, MemoryUse::device, 2500 * MiB);
+  ASSERT_TRUE(w.fits) << w.why;
+  EXPECT_EQ(w.type, 2u);
+  EXPECT_EQ(w.heap, 1u);
+  EXPECT_TRUE(w.map);
+  // Forbidden to map: the plain device-local type of the same heap.
+  const auto g = pick(t, MemoryUse::device, 2500 * MiB, true);
+  EXPECT_EQ(g.type, 0u);
+  EXPECT_FALSE(g.map);
+  // Staging stays in system memory; AMD's device-coherent types (4-7) are never taken.
+  EXPECT_EQ(pick(t, MemoryUse::upload).type, 1u);
+  EXPECT_EQ(pick(t, MemoryUse::readback).type, 3u);
 }
 
 TEST(MemoryChoice, BudgetSmallerThanTheRequest) {
