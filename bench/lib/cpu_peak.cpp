@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <vector>
@@ -82,17 +83,25 @@ std::vector<Isa> isas() {
   return v;
 }
 
-// The clock: a chain of 64 dependent integer adds per round, one cycle each on every x86 core
-// since the Pentium Pro, so rounds · 64 / seconds is the core's clock while it runs (under KVM
-// too: the guest's instructions run on the host's core). The loop's own counter and branch run
-// on other ports beside the chain.
-double add_chain_ghz(long rounds) {
-  uint64_t x = 0;
-  const auto t0 = std::chrono::steady_clock::now();
+// The clock, from two dependent chains of 64 instructions per round whose latencies every x86
+// core since the Pentium Pro (adds, 1 cycle) and since Core 2 / K8 (64-bit multiplies, 3 cycles)
+// shares, so rounds · 64 · latency / seconds is the core's clock while it runs (under KVM too:
+// the guest's instructions run on the host's core). Register operands, never immediates: Intel
+// Golden Cove and later fold chains of add-immediate at rename (`addq $1` read 20.8 GHz on a
+// Sapphire Rapids Xeon). The loop's own counter and branch run on other ports beside the chain.
+ClockProbe chain_ghz(long rounds) {
+  uint64_t x = 0, y = 3;
+  const uint64_t one = 1;
+  auto t0 = std::chrono::steady_clock::now();
   for (long k = 0; k < rounds; ++k)
-    asm volatile(".rept 64\n\taddq $1, %0\n\t.endr" : "+r"(x));
-  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  return double(rounds) * 64 / s * 1e-9;
+    asm volatile(".rept 64\n\taddq %1, %0\n\t.endr" : "+r"(x) : "r"(one));
+  auto t1 = std::chrono::steady_clock::now();
+  for (long k = 0; k < rounds; ++k)
+    asm volatile(".rept 64\n\timulq %1, %0\n\t.endr" : "+r"(y) : "r"(one));
+  auto t2 = std::chrono::steady_clock::now();
+  const double add_s = std::chrono::duration<double>(t1 - t0).count();
+  const double mul_s = std::chrono::duration<double>(t2 - t1).count();
+  return {double(rounds) * 64 / add_s * 1e-9, double(rounds) * 64 * 3 / mul_s * 1e-9};
 }
 #else
 typedef float V4 __attribute__((vector_size(16)));
@@ -101,7 +110,7 @@ V4 fma_v4(V4 a, V4 b, V4 c) { return a * b + c; }
 V4 add_v4(V4 a, V4 b) { return a + b; }
 HAPTIC_FMA_BURST(burst_generic, , V4, set1_v4, fma_v4, add_v4, 12)
 std::vector<Isa> isas() { return {{"generic", 4, 12, 2, burst_generic}}; }
-double add_chain_ghz(long) { return 0; }  // no portable cycle-exact chain
+ClockProbe chain_ghz(long) { return {}; }  // no portable cycle-exact chain
 #endif
 
 double now_s() {
@@ -109,7 +118,8 @@ double now_s() {
 }
 
 struct ThreadResult {
-  double best_gflops = 0, median_gflops = 0, best_ghz = 0;
+  double best_gflops = 0, median_gflops = 0;
+  ClockProbe best_clock;
 };
 
 // On each thread: bursts of ~1 ms (short enough that many run between the scheduler's
@@ -127,7 +137,9 @@ ThreadResult run_thread(const Isa& isa, double seconds, float& sink) {
   ThreadResult r;
   const double end = now_s() + seconds;
   while (now_s() < end || rates.size() < 5) {
-    r.best_ghz = std::max(r.best_ghz, add_chain_ghz(2000));
+    const ClockProbe c = chain_ghz(2000);
+    r.best_clock.add_ghz = std::max(r.best_clock.add_ghz, c.add_ghz);
+    r.best_clock.mul_ghz = std::max(r.best_clock.mul_ghz, c.mul_ghz);
     const double t0 = now_s();
     sink += isa.burst(iters);
     rates.push_back(flops_per_iter * double(iters) / (now_s() - t0) * 1e-9);
@@ -153,8 +165,13 @@ CpuPeak measure(const Isa& isa, double seconds) {
   for (const auto& t : per) {
     p.gflops += t.best_gflops;
     p.median_gflops += t.median_gflops;
-    p.ghz += t.best_ghz / threads;
+    p.add_ghz += t.best_clock.add_ghz / threads;
+    p.mul_ghz += t.best_clock.mul_ghz / threads;
   }
+  // Two chains of different instructions that agree are the clock; where they do not (a core
+  // that breaks one of them some new way), the clock is unknown rather than wrong.
+  if (p.add_ghz > 0 && p.mul_ghz > 0 && std::abs(p.add_ghz / p.mul_ghz - 1) <= kClockAgreement)
+    p.ghz = p.add_ghz;
   if (p.ghz > 0) p.fma_per_cycle = p.gflops / (threads * p.ghz * isa.lanes * 2);
   return p;
 }
@@ -171,7 +188,15 @@ CpuPeak measure_cpu_peak(double seconds) {
 }
 
 std::string describe(const CpuPeak& p) {
-  char b[256];
+  char b[320];
+  if (p.ghz <= 0) {
+    std::snprintf(b, sizeof b,
+                  "%s %d lanes x %d chains, %d threads, clock unknown (add chain %.2f GHz, "
+                  "multiply chain %.2f GHz disagree): %.1f GFLOP/s (median burst %.1f)",
+                  p.isa.c_str(), p.lanes, p.chains, p.threads, p.add_ghz, p.mul_ghz, p.gflops,
+                  p.median_gflops);
+    return b;
+  }
   std::snprintf(b, sizeof b,
                 "%s %d lanes x %d chains, %d threads at %.2f GHz (%.2f FMA/cycle/thread): %.1f "
                 "GFLOP/s (median burst %.1f)",

@@ -360,7 +360,8 @@ int run_kernels(const Options& o, Sink& out) {
                           {"when", when}, {"gflops", p.gflops},
                           {"median_burst_gflops", p.median_gflops}, {"isa", p.isa},
                           {"lanes", p.lanes}, {"chains", p.chains}, {"threads", p.threads},
-                          {"ghz", p.ghz}, {"fma_per_cycle_per_thread", p.fma_per_cycle}};
+                          {"ghz", p.ghz}, {"add_chain_ghz", p.add_ghz}, {"mul_chain_ghz", p.mul_ghz},
+                          {"fma_per_cycle_per_thread", p.fma_per_cycle}};
   };
   out.line(vk_json(vk_before, "before"));
   out.line(vk_json(vk_after, "after"));
