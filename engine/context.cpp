@@ -50,6 +50,16 @@ bool has_layer(const char* name) {
   return false;
 }
 
+bool layer_has_extension(const char* layer, const char* name) {
+  uint32_t n = 0;
+  vkEnumerateInstanceExtensionProperties(layer, &n, nullptr);
+  std::vector<VkExtensionProperties> ext(n);
+  vkEnumerateInstanceExtensionProperties(layer, &n, ext.data());
+  for (auto& e : ext)
+    if (std::strcmp(e.extensionName, name) == 0) return true;
+  return false;
+}
+
 bool has_device_extension(VkPhysicalDevice pd, const char* name) {
   uint32_t n = 0;
   vkEnumerateDeviceExtensionProperties(pd, nullptr, &n, nullptr);
@@ -94,7 +104,24 @@ VkInstance make_instance(bool validate, bool* debug_utils) {
     exts.push_back(VK_EXT_DEBUG_UTILS_EXTENSION_NAME);
     *debug_utils = true;
   }
+  // Synchronization validation with the rest (HAPTIC_VK_VALIDATE_SYNC=0 leaves it out): a
+  // missing barrier that an in-order CPU device forgives is a race on a GPU, and only this
+  // checks hazards rather than values.
+  static const VkValidationFeatureEnableEXT kSync =
+      VK_VALIDATION_FEATURE_ENABLE_SYNCHRONIZATION_VALIDATION_EXT;
+  VkValidationFeaturesEXT features{VK_STRUCTURE_TYPE_VALIDATION_FEATURES_EXT};
+  const char* sync_env = std::getenv("HAPTIC_VK_VALIDATE_SYNC");
+  const bool sync = validate && !(sync_env && std::strcmp(sync_env, "0") == 0);
+  if (sync) {
+    if (!layer_has_extension("VK_LAYER_KHRONOS_validation", VK_EXT_VALIDATION_FEATURES_EXTENSION_NAME))
+      throw Error("synchronization validation needs VK_EXT_validation_features, which this "
+                  "VK_LAYER_KHRONOS_validation lacks (HAPTIC_VK_VALIDATE_SYNC=0 runs without it)");
+    exts.push_back(VK_EXT_VALIDATION_FEATURES_EXTENSION_NAME);
+    features.enabledValidationFeatureCount = 1;
+    features.pEnabledValidationFeatures = &kSync;
+  }
   VkInstanceCreateInfo ci{VK_STRUCTURE_TYPE_INSTANCE_CREATE_INFO};
+  if (sync) ci.pNext = &features;
   ci.pApplicationInfo = &app;
   ci.enabledLayerCount = static_cast<uint32_t>(layers.size());
   ci.ppEnabledLayerNames = layers.data();

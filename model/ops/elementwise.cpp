@@ -14,25 +14,27 @@ void run(Gpu& g, Op op, const Slice& x, const Slice& y, const Slice& o, uint64_t
          float alpha, const char* label) {
   const hvk::Pipeline& p = g.pipeline("elementwise", 3, sizeof(EwPush), {256u, op});
   EwPush push{static_cast<uint32_t>(n), cols, alpha, 0, 0, 0};
-  // The in-place ops write X; the others leave it alone. Tell the hazard tracker the truth.
-  hvk::Binding bx = op == kAddRowTo ? hvk::in(x) : hvk::out(x);
-  hvk::Binding bo = op == kAddRowTo ? hvk::out(o) : hvk::in(o);
-  g.dispatch_1d(p, {bx, hvk::in(y), bo}, &push, sizeof(push), n, 256, label);
+  // The hazard tracker is told what the shader may access, not what this OP does: X and Out are
+  // writable in the one SPIR-V module every OP shares, and synchronization validation judges by
+  // that. So the in-place OPs bind X as Out too (never the shared dummy, which every dispatch
+  // would then "write"), and y = X + v marks X written (a barrier more, never a race).
+  const Slice& dst = op == kAddRowTo ? o : x;
+  g.dispatch_1d(p, {hvk::out(x), hvk::in(y), hvk::out(dst)}, &push, sizeof(push), n, 256, label);
 }
 }  // namespace
 
 void add(Gpu& g, const Slice& x, const Slice& y, uint64_t n, const char* label) {
-  run(g, kAdd, x, y, g.dummy, n, 1, 0.f, label);
+  run(g, kAdd, x, y, x, n, 1, 0.f, label);
 }
 void add_row(Gpu& g, const Slice& x, const Slice& v, int rows, int cols, const char* label) {
-  run(g, kAddRow, x, v, g.dummy, static_cast<uint64_t>(rows) * cols, cols, 0.f, label);
+  run(g, kAddRow, x, v, x, static_cast<uint64_t>(rows) * cols, cols, 0.f, label);
 }
 void add_row_to(Gpu& g, const Slice& x, const Slice& v, const Slice& out, int rows, int cols,
                 const char* label) {
   run(g, kAddRowTo, x, v, out, static_cast<uint64_t>(rows) * cols, cols, 0.f, label);
 }
 void scale(Gpu& g, const Slice& x, float alpha, uint64_t n, const char* label) {
-  run(g, kScale, x, g.dummy, g.dummy, n, 1, alpha, label);
+  run(g, kScale, x, g.dummy, x, n, 1, alpha, label);
 }
 
 }  // namespace haptic::ops
