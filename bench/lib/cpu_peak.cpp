@@ -188,20 +188,14 @@ CpuPeak measure_cpu_peak(double seconds) {
 }
 
 std::string describe(const CpuPeak& p) {
-  char b[320];
-  if (p.ghz <= 0) {
-    std::snprintf(b, sizeof b,
-                  "%s %d lanes x %d chains, %d threads, clock unknown (add chain %.2f GHz, "
-                  "multiply chain %.2f GHz disagree): %.1f GFLOP/s (median burst %.1f)",
-                  p.isa.c_str(), p.lanes, p.chains, p.threads, p.add_ghz, p.mul_ghz, p.gflops,
-                  p.median_gflops);
-    return b;
-  }
-  std::snprintf(b, sizeof b,
-                "%s %d lanes x %d chains, %d threads at %.2f GHz (%.2f FMA/cycle/thread): %.1f "
-                "GFLOP/s (median burst %.1f)",
-                p.isa.c_str(), p.lanes, p.chains, p.threads, p.ghz, p.fma_per_cycle, p.gflops,
-                p.median_gflops);
+  char clock[128], b[320];
+  if (p.ghz > 0)
+    std::snprintf(clock, sizeof clock, "at %.2f GHz (%.2f FMA/cycle/thread)", p.ghz, p.fma_per_cycle);
+  else
+    std::snprintf(clock, sizeof clock, "clock unknown (add chain %.2f GHz, multiply chain %.2f GHz disagree)",
+                  p.add_ghz, p.mul_ghz);
+  std::snprintf(b, sizeof b, "%s %d lanes x %d chains, %d threads %s: %.1f GFLOP/s (median burst %.1f)",
+                p.isa.c_str(), p.lanes, p.chains, p.threads, clock, p.gflops, p.median_gflops);
   return b;
 }
 
