@@ -117,7 +117,7 @@ VideoSource::VideoSource(const std::string& path, bool skip_bad_images) : path_(
     std::string why;
     for (size_t i = 0; i < images_.size() && width_ == 0; ++i) {
       cv::Mat img = read_image(images_[i], why);
-      if (!img.empty()) width_ = img.cols, height_ = img.rows;
+      if (!img.empty()) width_ = img.cols, height_ = img.rows, sized_by_ = i;
       else if (!skip_bad_)
         throw InputError(images_[i] + ": " + why + " (frame " + std::to_string(i) + " of " + path +
                          "; --skip-bad-images skips such frames)");
@@ -199,10 +199,16 @@ bool VideoSource::next(cv::Mat& rgb) {
       bgr = cv::Mat::zeros(height_, width_, CV_8UC3);
     }
   }
-  if (bgr.cols != width_ || bgr.rows != height_)
-    throw InputError(path_ + ": frame " + std::to_string(pos_) + " is " + std::to_string(bgr.cols) +
-                     "x" + std::to_string(bgr.rows) + ", the first frame is " +
-                     std::to_string(width_) + "x" + std::to_string(height_));
+  if (bgr.cols != width_ || bgr.rows != height_) {
+    // In a folder the file is what the user fixes: name it, and the image the size came from.
+    const std::string size = std::to_string(bgr.cols) + "x" + std::to_string(bgr.rows);
+    const std::string first = std::to_string(width_) + "x" + std::to_string(height_);
+    if (!images_.empty())
+      throw InputError(images_[size_t(pos_)] + ": the image is " + size + ", expected " + first + " like " +
+                       images_[sized_by_] + " (frame " + std::to_string(pos_) + " of " + path_ +
+                       "; every image of a folder must have one size)");
+    throw InputError(path_ + ": frame " + std::to_string(pos_) + " is " + size + ", the first frame is " + first);
+  }
   rgb = to_rgb(bgr);
   ++pos_;
   return true;

@@ -62,6 +62,7 @@ class VideoSource {
  private:
   std::string path_;
   std::vector<std::string> images_;  // folder mode
+  size_t sized_by_ = 0;              // the image the folder's frame size comes from
   std::unique_ptr<cv::VideoCapture> cap_;
   const uint8_t* memory_ = nullptr;  // FrameArray mode
   int64_t frames_ = 0, pos_ = 0, declared_ = 0;
