@@ -10,6 +10,7 @@
 #include "host/run_folder.h"
 #include "host/run_options.h"
 #include "model/io/array.h"
+#include "model/io/weights.h"
 
 #include <algorithm>
 #include <cstdio>
@@ -89,6 +90,7 @@ const Command kBatch("batch", [](CLI::App& app) {
     const std::vector<ManifestEntry> mine = select_shard(all, shard);
     const RunOptions checked = to_run_options(r);  // the options' values, before any work
     (void)checked;
+    check_weights_file(r.weights);  // its header: a checkpoint or a file cut short, before --out is made
     std::error_code ec;
     if (r.out.empty()) throw InputError("--out: empty path (expected an output folder)");
     if (fs::exists(r.out, ec) && !fs::is_directory(r.out, ec))

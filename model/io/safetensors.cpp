@@ -42,7 +42,9 @@ struct Entry {
 namespace {
 
 // Reads from any stream of known size: a file, or memory through fmemopen.
-Safetensors read_stream(const File& f, uint64_t fsize, const std::string& path) {
+// with_data false: the header alone (names, dtypes, shapes, offsets checked against the file's
+// size), every tensor's bytes left empty.
+Safetensors read_stream(const File& f, uint64_t fsize, const std::string& path, bool with_data = true) {
   uint8_t len8[8];
   if (fsize < 8 || std::fread(len8, 1, 8, f.get()) != 8)
     throw InputError(path + ": not a safetensors file (shorter than the 8-byte header length)");
@@ -124,6 +126,7 @@ Safetensors read_stream(const File& f, uint64_t fsize, const std::string& path) 
     if (entries[i].begin < entries[i - 1].end)
       throw InputError(path + ": tensors '" + entries[i - 1].name + "' and '" + entries[i].name +
                        "' overlap in the data section");
+  if (!with_data) return out;
   // Read in file order straight into each tensor, so a multi-GB file is held once.
   for (const Entry& en : entries) {
     Array& a = out.tensors.at(en.name);
@@ -138,15 +141,23 @@ Safetensors read_stream(const File& f, uint64_t fsize, const std::string& path) 
 
 }  // namespace
 
-Safetensors read_safetensors(const std::string& path) {
+namespace {
+
+Safetensors read_file(const std::string& path, bool with_data) {
   File f(std::fopen(path.c_str(), "rb"), &std::fclose);
   if (!f) throw InputError(path + ": cannot open (" + std::strerror(errno) + ")");
   if (std::fseek(f.get(), 0, SEEK_END) != 0) throw InputError(path + ": cannot seek");
   const long fsize_l = std::ftell(f.get());
   if (fsize_l < 0) throw InputError(path + ": cannot tell the file size");
   std::rewind(f.get());
-  return read_stream(f, static_cast<uint64_t>(fsize_l), path);
+  return read_stream(f, static_cast<uint64_t>(fsize_l), path, with_data);
 }
+
+}  // namespace
+
+Safetensors read_safetensors(const std::string& path) { return read_file(path, true); }
+
+Safetensors read_safetensors_header(const std::string& path) { return read_file(path, false); }
 
 Safetensors read_safetensors_bytes(const void* data, size_t size, const std::string& where) {
   if (size < 8)

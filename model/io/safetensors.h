@@ -13,6 +13,9 @@ struct Safetensors {
 };
 
 Safetensors read_safetensors(const std::string& path);
+// The header alone, checked as read_safetensors checks it (so a file cut short is found: its
+// offsets pass its size), each tensor's bytes left empty: milliseconds for a multi-GB file.
+Safetensors read_safetensors_header(const std::string& path);
 // The same from memory; `where` names the source in messages.
 Safetensors read_safetensors_bytes(const void* data, size_t size, const std::string& where);
 // Atomic (temporary name, then rename).

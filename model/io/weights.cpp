@@ -3,6 +3,7 @@
 #include "model/io/safetensors.h"
 
 #include <algorithm>
+#include <fstream>
 #include <set>
 
 namespace haptic {
@@ -280,22 +281,73 @@ ModelConfig infer_config(const ArrayMap& t, const ConfigHints& hints, const std:
   return c;
 }
 
-Weights load_weights(const std::string& path) {
-  Safetensors st = read_safetensors(path);
+namespace {
+
+// The command that turns a checkpoint into a weight file, for messages.
+std::string convert_hint(const std::string& path) {
+  std::string out = path;
+  const size_t dot = out.rfind('.');
+  if (dot != std::string::npos && out.find('/', dot) == std::string::npos) out.resize(dot);
+  return "convert it with `haptic convert --checkpoint " + path + " --out " + out +
+         ".safetensors` (add --mano MANO_RIGHT.pkl to carry the hand model)";
+}
+
+// A PyTorch checkpoint read as safetensors fails on a meaningless header length. Once a file
+// has failed to read as safetensors (so a weight file is never misjudged), its first bytes or
+// its name say whether it is one: torch.save's zip (PK\3\4), a bare pickle (0x80, protocol).
+bool looks_like_checkpoint(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  unsigned char head[2] = {0, 0};
+  f.read(reinterpret_cast<char*>(head), 2);
+  const bool zip = f.gcount() == 2 && head[0] == 'P' && head[1] == 'K';
+  const bool pickle = f.gcount() == 2 && head[0] == 0x80 && head[1] >= 2 && head[1] <= 5;
+  const auto ends = [&](const char* e) {
+    const size_t n = std::char_traits<char>::length(e);
+    return path.size() >= n && path.compare(path.size() - n, n, e) == 0;
+  };
+  return zip || pickle || ends(".ckpt") || ends(".pt") || ends(".pth");
+}
+
+// read(path), with a checkpoint's failure turned into the command that converts it.
+template <class Read>
+Safetensors read_weight_file(const std::string& path, Read read) {
+  try {
+    return read(path);
+  } catch (const InputError&) {
+    if (looks_like_checkpoint(path))
+      throw InputError(path + ": a PyTorch checkpoint, not a safetensors weight file; " + convert_hint(path));
+    throw;
+  }
+}
+
+// The checks of a weight file that need only its header: its configuration, and every
+// expected tensor present with its shape and a float dtype.
+ModelConfig checked_config(const Safetensors& st, const std::string& path) {
   auto it = st.metadata.find("haptic_config");
   if (it == st.metadata.end())
-    throw InputError(path + ": no 'haptic_config' in the safetensors metadata; convert the "
-                            "checkpoint with 'haptic convert'");
-  Weights w;
-  w.source = path;
-  w.config = config_from_string(it->second, path + ": metadata 'haptic_config'");
-  check_weight_keys(st.tensors, w.config, path);
-  for (const auto& s : expected_tensors(w.config)) {
+    throw InputError(path + ": no 'haptic_config' in the safetensors metadata; " + convert_hint(path));
+  const ModelConfig c = config_from_string(it->second, path + ": metadata 'haptic_config'");
+  check_weight_keys(st.tensors, c, path);
+  for (const auto& s : expected_tensors(c)) {
     DType dt = st.tensors.at(s.key).dtype;
     if (dt != DType::F32 && dt != DType::F16)
       throw InputError(path + ": tensor '" + s.key + "' is " + dtype_name(dt) +
                        ", expected float32 or float16");
   }
+  return c;
+}
+
+}  // namespace
+
+ModelConfig check_weights_file(const std::string& path) {
+  return checked_config(read_weight_file(path, read_safetensors_header), path);
+}
+
+Weights load_weights(const std::string& path) {
+  Safetensors st = read_weight_file(path, read_safetensors);
+  Weights w;
+  w.source = path;
+  w.config = checked_config(st, path);
   w.tensors = std::move(st.tensors);
   return w;
 }

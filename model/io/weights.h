@@ -35,7 +35,12 @@ std::vector<TensorSpec> expected_tensors(const ModelConfig& c);
 // Reads a .safetensors file; its metadata configures the model; every expected tensor is
 // checked (missing ones and wrong shapes are errors naming the key and both shapes).
 // Unexpected keys (neither expected, nor mano.*, nor a known-unused official key) are errors too.
+// A PyTorch checkpoint (.ckpt) is refused with the `haptic convert` command that converts it.
 Weights load_weights(const std::string& path);
+// What load_weights checks that needs only the file's header (a checkpoint, a file cut short,
+// no configuration, a missing or misshapen tensor), in milliseconds whatever the file's size:
+// commands check their weights with it before minutes of hand tracking. The configuration.
+ModelConfig check_weights_file(const std::string& path);
 // dtype F32 or F16 applies to the network's floating tensors; mano.* and integer tensors are
 // written as they are. Atomic.
 void save_weights(const std::string& path, const Weights& w, DType dtype);
