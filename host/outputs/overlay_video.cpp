@@ -1,6 +1,7 @@
 #include "host/outputs/overlay_video.h"
 
 #include "host/outputs/rasterizer.h"
+#include "host/outputs/text_fit.h"
 #include "host/outputs/track_files.h"
 #include "host/outputs/video_file.h"
 #include "model/io/array.h"
@@ -49,12 +50,13 @@ void draw_hands(Rasterizer& r, cv::Mat& bgr, const std::vector<OverlayHand>& han
   }
   r.composite(bgr, kOverlayAlpha);
   if (any_interpolated) {
-    const double fs = std::max(0.4, bgr.rows / 1000.0);
+    static const std::string kNote = "grey: no box in this frame (interpolated)";
     const int m = std::max(6, bgr.rows / 60);
-    cv::putText(bgr, "grey: no box in this frame (interpolated)", {m, bgr.rows - m},
-                cv::FONT_HERSHEY_SIMPLEX, fs, cv::Scalar(40, 40, 40), 3, cv::LINE_AA);
-    cv::putText(bgr, "grey: no box in this frame (interpolated)", {m, bgr.rows - m},
-                cv::FONT_HERSHEY_SIMPLEX, fs, cv::Scalar(235, 235, 235), 1, cv::LINE_AA);
+    // Outline (3 px) then text; sized for the outline so both fit a narrow frame.
+    const TextFit fit = fit_label(kNote, bgr.size(), {m, bgr.rows - m}, std::max(0.4, bgr.rows / 1000.0), 3);
+    cv::putText(bgr, kNote, fit.origin, cv::FONT_HERSHEY_SIMPLEX, fit.scale, cv::Scalar(40, 40, 40), 3, cv::LINE_AA);
+    cv::putText(bgr, kNote, fit.origin, cv::FONT_HERSHEY_SIMPLEX, fit.scale, cv::Scalar(235, 235, 235), 1,
+                cv::LINE_AA);
   }
 }
 
