@@ -10,6 +10,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <sstream>
 
 #include <fcntl.h>
@@ -78,7 +79,26 @@ bool holds_earlier_run(const std::string& dir) {
   }
 }
 
-RunOutputFolder::RunOutputFolder(const std::string& out, bool force) {
+bool holds_detection(const std::string& dir, bool under_inputs) {
+  static const std::set<std::string> detect_files = {"boxes.json", "keypoints.json", "detect.mp4"};
+  static const std::set<std::string> kept_files = {"boxes.json", "keypoints.json"};
+  const auto only = [](const fs::path& d, const std::set<std::string>& names) {
+    std::error_code ec;
+    bool any = false;
+    for (const auto& e : fs::directory_iterator(d, ec)) {
+      if (!e.is_regular_file(ec) || !names.count(e.path().filename().string())) return false;
+      any = true;
+    }
+    return any && !ec;
+  };
+  if (!under_inputs) return only(dir, detect_files);
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec))
+    if (e.path().filename() != "inputs") return false;
+  return !ec && only(fs::path(dir) / "inputs", kept_files);
+}
+
+RunOutputFolder::RunOutputFolder(const std::string& out, bool force, FolderFor for_) {
   if (out.empty()) throw InputError("--out: empty path (expected an output folder)");
   std::error_code ec;
   fs::path p = fs::absolute(fs::path(out), ec);
@@ -90,8 +110,13 @@ RunOutputFolder::RunOutputFolder(const std::string& out, bool force) {
   const fs::file_status st = fs::status(p, ec);
   if (fs::exists(st) && !fs::is_directory(st))
     throw InputError(what + ": exists and is not a folder");
-  if (fs::is_directory(st) && !fs::is_empty(p, ec) && !holds_earlier_run(final_) && !force)
-    throw InputError(what + ": the folder is not empty and holds no earlier run's outputs (no summary.json); "
+  const bool ours = for_ == FolderFor::Run ? holds_earlier_run(final_) || holds_detection(final_, true)
+                                            : holds_detection(final_, false);
+  if (fs::is_directory(st) && !fs::is_empty(p, ec) && !ours && !force)
+    throw InputError(what + (for_ == FolderFor::Run
+                                 ? ": the folder is not empty and holds no earlier run's outputs (no summary.json); "
+                                 : ": the folder is not empty and holds other files than an earlier `haptic detect`'s "
+                                   "(boxes.json, keypoints.json, detect.mp4); ") +
                      "choose another folder or pass --force to replace its contents");
   const fs::path parent = p.parent_path();
   fs::create_directories(parent, ec);
@@ -120,6 +145,41 @@ RunOutputFolder::~RunOutputFolder() {
 void RunOutputFolder::commit() {
   commit_video_dir(staging_, final_);
   committed_ = true;
+}
+
+std::string RunOutputFolder::carry_inputs(const std::string& boxes) {
+  std::error_code ec;
+  const fs::path inputs = fs::path(final_) / "inputs";
+  const fs::path b = fs::absolute(boxes, ec).lexically_normal();
+  const fs::path rel = b.lexically_relative(inputs);
+  if (ec || rel.empty() || *rel.begin() == ".." || !fs::is_directory(inputs, ec)) return boxes;
+  const fs::path copy = fs::path(staging_) / "inputs";
+  fs::copy(inputs, copy, fs::copy_options::recursive | fs::copy_options::overwrite_existing, ec);
+  if (ec) throw InputError("--out " + final_ + ": cannot copy " + inputs.string() + " into the new run (" + ec.message() + ")");
+  return (copy / rel).string();
+}
+
+std::string RunOutputFolder::keep_inputs() {
+  std::error_code ec;
+  const fs::path inputs = fs::path(staging_) / "inputs";
+  if (committed_ || !fs::is_directory(inputs, ec)) return "";
+  if (!fs::exists(final_, ec) || fs::is_empty(final_, ec) || holds_detection(final_, true)) {
+    // The staging folder holds only what the run had written before it failed: keep inputs/ alone.
+    for (const auto& e : fs::directory_iterator(staging_, ec))
+      if (e.path().filename() != "inputs") fs::remove_all(e.path(), ec);
+    commit();
+    return (fs::path(final_) / "inputs").string();
+  }
+  // DIR holds an earlier run: it stays, and the detection goes beside it in a folder of its own.
+  const std::string beside = final_ + ".detection";
+  if (fs::exists(beside, ec) && !holds_detection(beside, true)) return "";
+  const std::string moved = staging_ + ".detection";
+  fs::remove_all(moved, ec);
+  fs::create_directories(moved, ec);
+  fs::rename(inputs, fs::path(moved) / "inputs", ec);
+  if (ec) return "";
+  commit_video_dir(moved, beside);
+  return (fs::path(beside) / "inputs").string();
 }
 
 }  // namespace haptic
