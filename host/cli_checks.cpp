@@ -32,4 +32,28 @@ CLI::Validator whole_number(long lo, long hi, const std::string& expected, const
       label);
 }
 
+CLI::Validator video_size_check() {
+  return CLI::Validator(
+      [](std::string& v) -> std::string {
+        char* end = nullptr;
+        const long x = std::strtol(v.c_str(), &end, 10);
+        if (v.empty() || *end != '\0' || !(x == 0 || (x >= 16 && x <= 16384)))
+          return "expected 0 (the video's size) or 16..16384 pixels, got '" + v + "'";
+        return "";
+      },
+      "PIXELS");
+}
+
+CLI::Validator fraction_check(const std::string& what) {
+  return CLI::Validator(
+      [what](std::string& v) -> std::string {
+        char* end = nullptr;
+        const double x = std::strtod(v.c_str(), &end);
+        if (v.empty() || *end != '\0' || !(x > 0 && x <= 1))
+          return "expected " + what + " in (0, 1], got '" + v + "'";
+        return "";
+      },
+      "FRACTION");
+}
+
 }  // namespace haptic

@@ -2,6 +2,7 @@
 
 #include "model/io/atomic_file.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 
@@ -19,38 +20,42 @@ std::string dump(const nlohmann::ordered_json& j) { return j.dump() + "\n"; }
 std::vector<SideTrack> side_tracks(const std::vector<FrameHands>& frames,
                                    const std::map<int, TrackSide>& sides) {
   const size_t T = frames.size();
+  int lanes = 0;
+  for (const auto& [id, s] : sides) lanes = std::max(lanes, s.lane + 1);
   std::vector<SideTrack> out;
-  for (bool left : {false, true}) {
-    SideTrack st;
-    st.id = left ? "left" : "right";
-    st.left = left;
-    st.boxes.assign(T, std::nullopt);
-    st.track_ids.assign(T, -1);
-    st.keypoints.assign(T * kLandmarks * 3, 0.f);
-    bool any = false;
-    for (size_t t = 0; t < T; ++t) {
-      for (const TrackedHand& h : frames[t].hands) {
-        auto it = sides.find(h.track_id);
-        if (it == sides.end() || it->second.dropped || it->second.left != left) continue;
-        // assign_sides guarantees one track per side per frame; a second would be a bug there.
-        if (st.track_ids[t] >= 0)
-          throw std::logic_error("side_tracks: tracks " + std::to_string(st.track_ids[t]) + " and " +
-                                 std::to_string(h.track_id) + " both " + st.id + " in frame " +
-                                 std::to_string(t));
-        st.track_ids[t] = h.track_id;
-        if (h.box.x2 > h.box.x1 && h.box.y2 > h.box.y1)
-          st.boxes[t] = Box{h.box.x1, h.box.y1, h.box.x2, h.box.y2};
-        for (int k = 0; k < kLandmarks; ++k) {
-          float* p = &st.keypoints[(t * kLandmarks + k) * 3];
-          p[0] = h.pixels[2 * k];
-          p[1] = h.pixels[2 * k + 1];
-          p[2] = h.landmarks.presence;
+  // right, left, right_1, left_1, ...: lane 0 is the official demo's one track per side.
+  for (int lane = 0; lane < lanes; ++lane)
+    for (bool left : {false, true}) {
+      SideTrack st;
+      st.id = output_track_id(left, lane);
+      st.left = left;
+      st.boxes.assign(T, std::nullopt);
+      st.track_ids.assign(T, -1);
+      st.keypoints.assign(T * kLandmarks * 3, 0.f);
+      bool any = false;
+      for (size_t t = 0; t < T; ++t) {
+        for (const TrackedHand& h : frames[t].hands) {
+          auto it = sides.find(h.track_id);
+          if (it == sides.end() || it->second.left != left || it->second.lane != lane) continue;
+          // assign_sides guarantees one track per output track per frame; a second would be a bug there.
+          if (st.track_ids[t] >= 0)
+            throw std::logic_error("side_tracks: tracks " + std::to_string(st.track_ids[t]) + " and " +
+                                   std::to_string(h.track_id) + " both " + st.id + " in frame " +
+                                   std::to_string(t));
+          st.track_ids[t] = h.track_id;
+          if (h.box.x2 > h.box.x1 && h.box.y2 > h.box.y1)
+            st.boxes[t] = Box{h.box.x1, h.box.y1, h.box.x2, h.box.y2};
+          for (int k = 0; k < kLandmarks; ++k) {
+            float* p = &st.keypoints[(t * kLandmarks + k) * 3];
+            p[0] = h.pixels[2 * k];
+            p[1] = h.pixels[2 * k + 1];
+            p[2] = h.landmarks.presence;
+          }
+          any = true;
         }
-        any = true;
       }
+      if (any) out.push_back(std::move(st));
     }
-    if (any) out.push_back(std::move(st));
-  }
   return out;
 }
 

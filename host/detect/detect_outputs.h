@@ -2,9 +2,9 @@
 // A tracked video as the files the rest of haptic reads (SPEC §5, README):
 //  - DIR/boxes.json, the `haptic run` boxes format, {"tracks": [{"id", "side", "boxes"}]};
 //  - DIR/keypoints.json, the `haptic refine` keypoints format, {"tracks": {"<id>": [frame...]}}.
-// One output hand per side ("right", then "left"; a side no track was settled on is left out):
-// every track settled on a side (hand_sides.h) contributes its frames, and such tracks never
-// share a frame. A frame's box is the min/max of the hand's 21 landmarks in pixels (as the
+// One output hand per side and lane ("right", "left", then "right_1", "left_1", ... for hands
+// beyond two at once; one no track was settled on is left out): every track settled on it
+// (hand_sides.h) contributes its frames, and such tracks never share a frame. A frame's box is the min/max of the hand's 21 landmarks in pixels (as the
 // official demo boxes its ViTPose keypoints); its keypoints are the 21 landmarks in pixels, each
 // with the hand's presence score as confidence (MediaPipe gives hands no per-landmark score;
 // every kept hand has presence > 0.5, so refine's threshold keeps them all).
@@ -22,7 +22,7 @@
 namespace haptic::detect {
 
 struct SideTrack {
-  std::string id;  // "right" or "left"
+  std::string id;  // "right", "left", "right_1", ... (output_track_id)
   bool left = false;
   std::vector<std::optional<Box>> boxes;  // per frame
   std::vector<int> track_ids;             // per frame: the tracker's id, -1 where no hand

@@ -78,13 +78,19 @@ DetectResult detect_video(const std::string& video, const std::string& out_dir, 
     throw InputError("--out " + out_dir + ": cannot create the output folder" +
                      (ec ? " (" + ec.message() + ")" : std::string()));
   DetectResult res = track_video(src, models, opt);
+  const auto t0 = std::chrono::steady_clock::now();
   const auto& sides = res.side_of;
   write_detect_files(out_dir, res.sides);
   if (opt.video) {
     src.restart();
+    // Decoding again, drawing and encoding cost as much as the tracking on a large video.
+    Progress progress("detect: writing detect.mp4", res.frames, opt.quiet);
     write_detect_video((fs::path(out_dir) / "detect.mp4").string(),
-                       [&](cv::Mat& frame) { return src.next(frame); }, res.per_frame, sides, src.fps());
+                       [&](cv::Mat& frame) { return src.next(frame); }, res.per_frame, sides, src.fps(),
+                       opt.video_size, [&](int64_t done) { progress.update(done); });
+    progress.finish();
   }
+  res.write_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return res;
 }
 

@@ -23,7 +23,8 @@ struct DetectOptions {
   // wastes it. 0: the models' preference (HandModels::preferred_palm_batch).
   int palm_batch = 0;
   bool video = true;   // write detect.mp4
-  bool quiet = false;  // no progress line
+  int video_size = 1280;  // detect.mp4's long side at most (0: the video's own), as run's overlay
+  bool quiet = false;  // no progress lines
 };
 
 struct DetectResult {
@@ -35,6 +36,7 @@ struct DetectResult {
   std::vector<FrameHands> per_frame;
   std::map<int, TrackSide> side_of;  // the tracker's ids and the side each settled on
   double track_ms = 0;             // wall time of the tracking pass
+  double write_ms = 0;             // wall time of writing the files and detect.mp4 (detect_video)
 };
 
 // `video`: anything VideoSource opens (a video file or a folder of images). Creates out_dir.

@@ -24,26 +24,32 @@ std::map<int, TrackSide> assign_sides(const std::vector<FrameHands>& frames) {
   std::stable_sort(order.begin(), order.end(), [](const TrackSide* a, const TrackSide* b) {
     return std::fabs(a->vote) > std::fabs(b->vote);
   });
-  std::map<int, bool> settled;  // id -> left
+  std::map<int, std::pair<bool, int>> settled;  // id -> (left, lane)
   for (TrackSide* s : order) {
-    auto side_free = [&](bool left) {
+    auto free = [&](bool left, int lane) {
       for (int o : overlaps[s->track_id])
-        if (auto it = settled.find(o); it != settled.end() && it->second == left) return false;
+        if (auto it = settled.find(o); it != settled.end() && it->second == std::make_pair(left, lane)) return false;
       return true;
     };
     const bool voted_left = !(s->vote > 0);
-    if (side_free(voted_left)) {
-      s->left = voted_left;
-    } else if (side_free(!voted_left)) {
+    s->left = voted_left;
+    if (free(voted_left, 0)) {
+    } else if (free(!voted_left, 0)) {
       s->left = !voted_left;
       s->flipped = true;
     } else {
-      s->dropped = true;
-      continue;
+      // A further hand at once: a further output track of its voted side.
+      s->lane = 1;
+      while (!free(voted_left, s->lane)) ++s->lane;
     }
-    settled[s->track_id] = s->left;
+    settled[s->track_id] = {s->left, s->lane};
   }
   return sides;
+}
+
+std::string output_track_id(bool left, int lane) {
+  const std::string side = left ? "left" : "right";
+  return lane == 0 ? side : side + "_" + std::to_string(lane);
 }
 
 }  // namespace haptic::detect
