@@ -18,7 +18,8 @@ const char* kBanner =
     "haptic demo: the network here has RANDOM weights and the hand is a synthetic model, so the\n"
     "estimates below are NOT real hand estimates; the demo exercises the whole pipeline.\n"
     "For real results: haptic convert --checkpoint <official HaPTIC .ckpt> --mano MANO_RIGHT.pkl\n"
-    "  --out haptic.safetensors, then haptic run --video V --boxes B --weights haptic.safetensors --out DIR\n";
+    "  --out haptic.safetensors, then haptic run --video V --weights haptic.safetensors --out DIR\n"
+    "  (the built-in hand tracker finds the hands; --boxes FILE gives your own)\n";
 
 struct DemoCli {
   RunCli run;

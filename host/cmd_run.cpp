@@ -1,11 +1,14 @@
 // `haptic run`: a video (file or folder of images) and its hand boxes in (without boxes, the
 // hand tracker finds them first), per-track 4D hand trajectories and their files out (SPEC §3-§5).
+#include "host/boxes_file.h"
 #include "host/command.h"
 #include "host/run_folder.h"
 #include "host/run_options.h"
 #include "host/run_pipeline.h"
+#include "model/io/weights.h"
 
 #include <cerrno>
+#include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -14,6 +17,9 @@
 
 namespace haptic {
 namespace {
+
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 void check_readable(const std::string& path, const char* what) {
   if (!std::ifstream(path, std::ios::binary))
@@ -25,34 +31,58 @@ const Command kRun("run", [](CLI::App& app) {
   auto o = std::make_shared<RunCli>();
   add_run_options(*c, *o, true);
   c->callback([o] {
-    // Every check that needs no model comes first: the options, then the output folder.
+    const auto t_start = Clock::now();
+    // Every check that needs no model comes first: the options, the weights' header, the output folder.
     RunOptions opts = to_run_options(*o);
+    // The tracker runs for minutes on a long video and loading ViT-H takes seconds: a weight
+    // file that is a checkpoint, cut short or misshapen is found from its header first.
+    check_weights_file(o->weights);
+    if (!o->mano.empty()) check_readable(o->mano, "--mano");
     RunOutputFolder folder(opts.out, opts.force);
     resolve_run_backend(*o);
     if (!opts.camera.poses.empty()) check_readable(opts.camera.poses, "--camera-poses");
+    // The detection took as long as the rest of a run: when it leaves no track it is kept, so
+    // that it can be looked at, run again with a lower --min-track-frames or passed back.
+    const auto too_few = [&folder](const TooFewHands& e) {
+      const std::string kept = folder.keep_inputs();
+      return InputError(std::string(e.what()) +
+                        (kept.empty() ? std::string("; lower it, or give boxes with --boxes")
+                                      : "; the detection is kept in " + kept + "/ (boxes.json, keypoints.json): "
+                                        "look at it, lower --min-track-frames, or pass it back with --boxes " +
+                                        kept + "/boxes.json"));
+    };
     if (opts.boxes.empty()) {
-      // The tracker runs for minutes on a long video: a weight file that cannot be read is
-      // found before it, not after.
-      check_readable(o->weights, "--weights");
-      if (!o->mano.empty()) check_readable(o->mano, "--mano");
       detect::InputDetector detector(o->detector, o->backend, o->device);
       const detect::DetectedInputs in = detector.detect(
           opts.video, (std::filesystem::path(folder.staging()) / "inputs").string(), opts.quiet);
       opts.boxes = in.boxes;
+      opts.boxes_detected = true;
       opts.summary_extra["detection"] = in.summary;
+      opts.detect_seconds = since(t_start);  // with the checks before it: milliseconds
+      try {
+        require_a_track(opts, read_boxes_file(in.boxes), in.summary.value("frames", int64_t(0)));
+      } catch (const TooFewHands& e) {
+        throw too_few(e);  // before the weights are loaded
+      }
+    } else {
+      // Boxes a failed run kept in DIR/inputs/, passed back: DIR is replaced at the end, so they
+      // are carried into the new folder first.
+      opts.boxes = folder.carry_inputs(opts.boxes);
     }
+    const auto t_load = Clock::now();
     LoadedModel m = load_model(*o);
+    opts.load_seconds = since(t_load);
     opts.summary_extra["weights"] = {{"path", o->weights}, {"fnv1a64", m.weights_hash}};
     opts.summary_extra["hand_model"] = m.mano.source;
     opts.summary_extra["backend"] = o->backend;
     opts.summary_extra["backend_choice"] = o->backend_why;
-    RunResult r = run_video(opts, *m.net, m.mano, &folder);
-    if (!o->quiet)
-      std::fprintf(stderr, "haptic run: %lld frames, %zu track(s) -> %s: %.2f frames/s end to end "
-                   "(network %.2f frames/s on %s)\n",
-                   (long long)r.frames, r.tracks.size(), folder.final_dir().c_str(),
-                   r.times.wall > 0 ? r.frames / r.times.wall : 0.0,
-                   r.times.network > 0 ? r.frames / r.times.network : 0.0, m.net->device_name().c_str());
+    RunResult r;
+    try {
+      r = run_video(opts, *m.net, m.mano, &folder);
+    } catch (const TooFewHands& e) {
+      throw too_few(e);
+    }
+    if (!o->quiet) std::fprintf(stderr, "%s\n", run_summary_line(r, folder.final_dir(), m.net->device_name()).c_str());
   });
 });
 

@@ -13,8 +13,8 @@
 namespace haptic {
 
 const char* const kRunFooter =
-    "Boxes and gaps: a track needs its own box in at least half of the video's frames, else it is "
-    "skipped with a warning. Frames without a box get one filled in: linear interpolation of centre "
+    "Boxes and gaps: a track needs its own box in at least half of the video's frames "
+    "(--min-track-frames), else it is skipped with a warning. Frames without a box get one filled in: linear interpolation of centre "
     "and size between the nearest boxes before and after, the nearest box before the first or after "
     "the last. Then (--box-smoothing official) centres and sizes are smoothed as the official demo "
     "does. Filled-in frames are marked `interpolated` in <track>.npz/.json and drawn grey in "
@@ -80,8 +80,14 @@ void add_run_options(CLI::App& c, RunCli& o, bool inputs) {
       ->check(finite_number(false, "a number of pixels"));
   c.add_option("--cy", o.cy, "principal point y in pixels (default: the boxes file's, else H/2)")
       ->check(finite_number(false, "a number of pixels"));
-  c.add_option("--box-scale", o.box_scale, "crop side factor (default 1, for tight boxes; ~0.67 for detector boxes)")
+  c.add_option("--box-scale", o.box_scale, "crop side factor: the crop's side is 3x the box's longer side times K (default 1: "
+                                            "the official crop for tight boxes, as the built-in tracker's, which "
+                                            "box the hand's 21 landmarks; below 1 for loose boxes)")
       ->check(finite_number(true, "a crop side factor"));
+  c.add_option("--min-track-frames", o.min_track_frames,
+               "the fraction of the video's frames a track needs its own box in, else it is skipped "
+               "(default 0.5; lower it for hands the tracker finds only now and then: the rest are filled in)")
+      ->check(fraction_check("a fraction of the frames"));
   c.add_option("--box-smoothing", o.smoothing, "official (default: the demo's AdamW smoothing) or none")
       ->check(CLI::IsMember({"official", "none"}));
   c.add_option("--window", o.window, "frames per network window T (default: the weights' own, 8; at least 2 "
@@ -89,15 +95,7 @@ void add_run_options(CLI::App& c, RunCli& o, bool inputs) {
       ->check(whole_number(1, 1 << 20, "frames per window, 2..the model's frame table (30 for HaPTIC)", "FRAMES"));
   c.add_option("--video-size", o.video_size, "longest side of overlay.mp4 in pixels (default 1280; 0: the "
                                               "video's own size, much slower at 4K)")
-      ->check(CLI::Validator(
-          [](std::string& v) -> std::string {
-            char* end = nullptr;
-            const long x = std::strtol(v.c_str(), &end, 10);
-            if (v.empty() || *end != '\0' || !(x == 0 || (x >= 16 && x <= 16384)))
-              return "expected 0 (the video's size) or 16..16384 pixels, got '" + v + "'";
-            return "";
-          },
-          "PIXELS"));
+      ->check(video_size_check());
   c.add_flag("--skip-bad-images", o.skip_bad_images, "an image of a --video folder that does not decode (or a JPEG "
                                                       "cut short) becomes an invalid frame instead of an error "
                                                       "(default: stop, naming the file)");
@@ -118,6 +116,10 @@ RunOptions to_run_options(const RunCli& o) {
   if (!(std::isfinite(o.box_scale) && o.box_scale > 0))
     throw InputError("--box-scale " + std::to_string(o.box_scale) + ": expected a finite crop side factor > 0");
   r.box_scale = o.box_scale;
+  if (!(o.min_track_frames > 0 && o.min_track_frames <= 1))
+    throw InputError("--min-track-frames " + std::to_string(o.min_track_frames) +
+                     ": expected a fraction of the frames in (0, 1]");
+  r.min_track_frames = o.min_track_frames;
   r.smoothing = o.smoothing == "none" ? BoxSmoothing::None : BoxSmoothing::Official;
   r.window_given = o.window.has_value();
   r.window = o.window.value_or(0);

@@ -19,6 +19,7 @@ struct RunCli {
   std::string backend_why;  // set by resolve_backend (host/backend_choice.h)
   std::optional<float> fx, fy, cx, cy;
   float box_scale = 1.f;
+  double min_track_frames = kMinTrackFrames;  // --min-track-frames
   std::optional<int> window;
   int device = -1;
   int video_size = 1280;

@@ -53,7 +53,38 @@ int64_t boxes_frames(const BoxesFile& bf, std::string* which) {
   return most;
 }
 
+// No track has enough boxes: the boxes file's failure, or the hand tracker's, in its words
+// (how many frames it found hands in), so the message names what the user can change.
+[[noreturn]] void no_track_left(const RunOptions& opts, const BoxesFile& bf, int64_t n) {
+  char need[96];
+  if (opts.min_track_frames == kMinTrackFrames)
+    std::snprintf(need, sizeof need, "at least half of the frames (--min-track-frames %g)", kMinTrackFrames);
+  else
+    std::snprintf(need, sizeof need, "at least %g%% of the frames (--min-track-frames %g)",
+                  100 * opts.min_track_frames, opts.min_track_frames);
+  if (!opts.boxes_detected)
+    throw InputError(opts.boxes + ": no track has boxes in " + need + "; the video has " + std::to_string(n) +
+                     " frames");
+  std::vector<bool> any(size_t(n), false);
+  std::string per;
+  for (const Track& t : bf.tracks) {
+    int64_t k = 0;
+    for (size_t f = 0; f < t.boxes.size() && f < size_t(n); ++f)
+      if (t.boxes[f]) any[f] = true, ++k;
+    per += (per.empty() ? "" : ", ") + t.id + " " + std::to_string(k);
+  }
+  const int64_t found = std::count(any.begin(), any.end(), true);
+  throw TooFewHands(opts.video + ": the hand tracker found hands in only " + std::to_string(found) + " of " +
+                    std::to_string(n) + " frames (" + per + "); a track needs them in " + need);
+}
+
 }  // namespace
+
+void require_a_track(const RunOptions& opts, const BoxesFile& bf, int64_t n) {
+  for (const Track& t : bf.tracks)
+    if (fill_gaps(t.boxes, nullptr, opts.min_track_frames)) return;
+  no_track_left(opts, bf, n);
+}
 
 VideoPlan plan_video(const RunOptions& opts, const ModelConfig& c, const VideoSource& video) {
   VideoPlan p;
@@ -93,7 +124,7 @@ VideoPlan plan_video(const RunOptions& opts, const ModelConfig& c, const VideoSo
 
   for (Track& t : bf.tracks) {
     std::string why;
-    auto filled = fill_gaps(t.boxes, &why);
+    auto filled = fill_gaps(t.boxes, &why, opts.min_track_frames);
     if (!filled) {
       p.skipped.push_back("track '" + t.id + "' skipped: " + why);
       if (!opts.quiet) std::fprintf(stderr, "haptic: warning: %s\n", p.skipped.back().c_str());
@@ -126,9 +157,7 @@ VideoPlan plan_video(const RunOptions& opts, const ModelConfig& c, const VideoSo
     pt.sides = crop_sides(pt.cs, opts.box_scale);
     p.tracks.push_back(std::move(pt));
   }
-  if (p.tracks.empty())
-    throw InputError(opts.boxes + ": no track has boxes in at least half of the " +
-                     std::to_string(n) + " frames");
+  if (p.tracks.empty()) no_track_left(opts, bf, n);
   p.windows = make_windows(n, p.T);
   p.refs = write_back(p.windows, n);
   p.camera = resolve_camera(opts, p, video);
@@ -518,7 +547,8 @@ void write_summary_with(const std::string& dir, const RunOptions& opts, const Ru
     if (!final_dir.empty() && a.compare(0, here.size(), here) == 0) return final_dir + "/" + a.substr(here.size());
     return a;
   };
-  const double total = tm.wall > 0 ? tm.wall : tm.decode + tm.preprocess + tm.network + tm.uplift + tm.write;
+  const double total = tm.wall > 0 ? tm.wall
+                                   : tm.detect + tm.load + tm.decode + tm.preprocess + tm.network + tm.uplift + tm.write;
   nlohmann::json s = opts.summary_extra;
   s["device"] = device;
   s["backend"] = backend;
@@ -557,10 +587,14 @@ void write_summary_with(const std::string& dir, const RunOptions& opts, const Ru
                    {"support", c.support},
                    {"filled", std::vector<int>(c.filled.begin(), c.filled.end())}};
   }
-  s["seconds"] = {{"decode", tm.decode}, {"preprocess", tm.preprocess}, {"network", tm.network},
-                  {"uplift", tm.uplift}, {"write", tm.write}, {"total", total}};
+  // total: the whole command's time from the tracker's start (detect and load included), so
+  // frames_per_second is what the user waits for; the overlay is drawn beside the network, so
+  // the stages need not add up to it.
+  s["seconds"] = {{"detect", tm.detect}, {"load", tm.load}, {"decode", tm.decode}, {"preprocess", tm.preprocess},
+                  {"network", tm.network}, {"uplift", tm.uplift}, {"write", tm.write}, {"total", total}};
   s["frames_per_second"] = total > 0 ? double(r.frames) / total : 0.0;
   s["network_frames_per_second"] = tm.network > 0 ? double(r.frames) / tm.network : 0.0;
+  s["detect_frames_per_second"] = tm.detect > 0 ? nlohmann::json(double(r.frames) / tm.detect) : nlohmann::json();
   write_summary_json((fs::path(dir) / "summary.json").string(), s);
 }
 
@@ -601,6 +635,20 @@ void write_outputs(const RunOptions& opts, const RunResult& r0, const std::strin
                      opts.final_out.empty() ? "" : absolute_path(opts.final_out));
 }
 
+std::string run_summary_line(const RunResult& r, const std::string& dir, const std::string& device) {
+  const StageTimes& t = r.times;
+  const double n = double(r.frames);
+  char detect[64] = "";
+  if (t.detect > 0) std::snprintf(detect, sizeof detect, "detect %.1f s, ", t.detect);
+  char line[1024];
+  std::snprintf(line, sizeof line,
+                "haptic run: %lld frames, %zu track(s) -> %s: %.2f frames/s end to end (%.1f s: %sload %.1f s, "
+                "network %.1f s = %.2f frames/s on %s, writing %.1f s)",
+                (long long)r.frames, r.tracks.size(), dir.c_str(), t.wall > 0 ? n / t.wall : 0.0, t.wall, detect,
+                t.load, t.network, t.network > 0 ? n / t.network : 0.0, device.c_str(), t.write);
+  return line;
+}
+
 RunResult run_video(const RunOptions& opts, Network& net, const ManoModel& mano, RunOutputFolder* given) {
   const auto t_start = Clock::now();
   // Everything about the output folder is checked before the first frame is decoded.
@@ -625,7 +673,9 @@ RunResult run_video(const RunOptions& opts, Network& net, const ManoModel& mano,
   t0 = Clock::now();
   write_track_files(dir, opts, r, float(r.fps), overlay.get());
   r.times.write = since(t0);
-  r.times.wall = since(t_start);
+  r.times.detect = opts.detect_seconds;
+  r.times.load = opts.load_seconds;
+  r.times.wall = since(t_start) + opts.detect_seconds + opts.load_seconds;
   write_run_summary(dir, opts, r, net.device_name(), opts.summary_extra.value("backend", ""), folder.final_dir());
   folder.commit();
   return r;

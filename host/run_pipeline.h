@@ -36,6 +36,7 @@ namespace haptic {
 
 class VideoSource;
 class RunOutputFolder;
+struct BoxesFile;
 struct VideoPlan;
 struct RunOptions;
 
@@ -71,6 +72,14 @@ struct RunOptions {
   bool videos = true;        // overlay.mp4 and <id>_side.mp4
   int video_size = 1280;     // long side of overlay.mp4 at most (0: the video's size)
   bool skip_bad_images = false;  // an image of a folder that does not decode: frame invalid
+  // A track needs its own box in at least this fraction of the frames (--min-track-frames).
+  double min_track_frames = kMinTrackFrames;
+  // The boxes are the hand tracker's (no --boxes): a plan left without tracks is the tracker's
+  // failure (TooFewHands, in its words), not the boxes file's.
+  bool boxes_detected = false;
+  // Seconds spent before run_video on this run's behalf (the hand tracker, loading the
+  // weights): counted in its end-to-end time and recorded per stage.
+  double detect_seconds = 0, load_seconds = 0;
   bool force = false;        // run_video: replace a non-empty --out that holds no earlier run
   CameraInput camera;        // the camera's poses (default: none, the identity)
   nlohmann::json summary_extra;  // merged into summary.json (device, weights, ...)
@@ -80,8 +89,17 @@ struct RunOptions {
 };
 
 struct StageTimes {
+  double detect = 0, load = 0;  // before run_video (RunOptions::detect_seconds, load_seconds)
   double decode = 0, preprocess = 0, network = 0, uplift = 0, write = 0;
-  double wall = 0;  // end to end, from opening the video to the last file (0: the stages' sum)
+  // End to end, from the hand tracker's start (or the video's opening) to the last file; the
+  // overlay is drawn beside the network, so the stages need not add up to it (0: their sum).
+  double wall = 0;
+};
+
+// plan_video with the hand tracker's boxes (RunOptions::boxes_detected) when no track has
+// enough of them: `haptic run` keeps the detection for the user to look at.
+struct TooFewHands : InputError {
+  using InputError::InputError;
 };
 
 struct RunResult {
@@ -117,6 +135,10 @@ void write_run_summary(const std::string& dir, const RunOptions& opts, const Run
                        const std::string& device, const std::string& backend,
                        const std::string& final_dir = "");
 
+// The last line of `haptic run` (and the demo): frames, tracks, the folder, the true end-to-end
+// rate and each stage's seconds (detect, load, network with its rate, writing).
+std::string run_summary_line(const RunResult& r, const std::string& dir, const std::string& device);
+
 // ---- The stages ----
 
 struct PreparedTrack {
@@ -141,6 +163,11 @@ struct VideoPlan {
   std::vector<int64_t> bad_frames;    // images skipped by --skip-bad-images (after decoding)
   CameraTrajectory camera;            // one pose per frame (resolve_camera)
 };
+
+// plan_video's rule on its own: unless some track of `bf` has its own box in at least
+// opts.min_track_frames of the n frames, TooFewHands (opts.boxes_detected) or an InputError
+// naming the boxes file. `haptic run` checks the tracker's boxes with it before loading weights.
+void require_a_track(const RunOptions& opts, const BoxesFile& bf, int64_t n);
 
 // Boxes whose longer side is below this many pixels get a warning: the crop blows them up to
 // the network's 256 px over 8x.

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 
 // The smoothing below reproduces PyTorch's rounding operation by operation: products and sums
@@ -15,15 +16,23 @@
 
 namespace haptic {
 
-std::optional<FilledTrack> fill_gaps(const std::vector<std::optional<Box>>& boxes, std::string* why) {
+std::optional<FilledTrack> fill_gaps(const std::vector<std::optional<Box>>& boxes, std::string* why,
+                                     double min_fraction) {
   const size_t n = boxes.size();
   std::vector<size_t> have;
   for (size_t t = 0; t < n; ++t)
     if (boxes[t]) have.push_back(t);
-  if (n == 0 || have.size() * 2 < n) {
-    if (why)
-      *why = "boxes in " + std::to_string(have.size()) + " of " + std::to_string(n) +
-             " frames (fewer than half): track skipped";
+  // At least one box whatever the fraction: the gaps are filled from the boxes there are.
+  if (n == 0 || have.empty() || double(have.size()) < min_fraction * double(n)) {
+    if (why) {
+      char rule[96];
+      if (min_fraction == kMinTrackFrames)
+        std::snprintf(rule, sizeof rule, "fewer than half, --min-track-frames %g", min_fraction);
+      else
+        std::snprintf(rule, sizeof rule, "fewer than %g%%, --min-track-frames %g", 100 * min_fraction, min_fraction);
+      *why = "boxes in " + std::to_string(have.size()) + " of " + std::to_string(n) + " frames (" + rule +
+             "): track skipped";
+    }
     return std::nullopt;
   }
   FilledTrack out;

@@ -18,9 +18,11 @@ struct FilledTrack {
 
 // Linear interpolation of centre and size between the nearest boxes before and after a gap;
 // before the first / after the last box, the nearest box. Returns nullopt and sets `*why` when
-// fewer than half of the frames have a box (the track is skipped with that warning).
-std::optional<FilledTrack> fill_gaps(const std::vector<std::optional<Box>>& boxes,
-                                     std::string* why = nullptr);
+// fewer than `min_fraction` of the frames (default half, --min-track-frames) have a box (the
+// track is skipped with that warning).
+constexpr double kMinTrackFrames = 0.5;
+std::optional<FilledTrack> fill_gaps(const std::vector<std::optional<Box>>& boxes, std::string* why = nullptr,
+                                     double min_fraction = kMinTrackFrames);
 
 // Per frame centre c (pixels) and scale sigma = (w, h) * 1.5 / 100, row-major (T, 2) each.
 struct CentreScale {

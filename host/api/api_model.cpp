@@ -39,6 +39,7 @@ haptic::RunCli run_cli(const haptic::RunCli& model_cli, const RunOptions& o) {
   c.fx = o.fx, c.fy = o.fy, c.cx = o.cx, c.cy = o.cy;
   c.window = o.window;
   c.box_scale = o.box_scale;
+  c.min_track_frames = o.min_track_frames;
   c.skip_bad_images = o.skip_bad_images;
   c.quiet = true;
   c.no_videos = true;
@@ -107,6 +108,7 @@ RunOutput run_model(const haptic::RunCli& model_cli, haptic::LoadedModel& m, con
     out.boxes_json = haptic::detect::boxes_json(r.sides).dump() + "\n";
     opts.boxes = "boxes";
     opts.boxes_text = out.boxes_json;
+    opts.boxes_detected = true;  // too few of them is the tracker's failure, said in its words
   }
   if (o.progress) opts.on_progress = [&](int64_t done, int64_t total) { o.progress("network", done, total); };
   std::unique_ptr<haptic::VideoSource> video = open(opts.skip_bad_images);

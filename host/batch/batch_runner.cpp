@@ -97,6 +97,8 @@ nlohmann::json video_fingerprint(const ManifestEntry& e, const BatchOptions& o) 
   f["uplift"] = r.uplift == Uplift::Haptic ? "haptic" : "weak2full";
   f["box_smoothing"] = r.smoothing == BoxSmoothing::Official ? "official" : "none";
   f["box_scale"] = r.box_scale;
+  // Only when given: the default's fingerprint stays that of the batches done before the option.
+  if (r.min_track_frames != kMinTrackFrames) f["min_track_frames"] = r.min_track_frames;
   f["window"] = r.window;
   f["video_size"] = r.video_size;
   f["skip_bad_images"] = r.skip_bad_images;
@@ -185,6 +187,7 @@ BatchResult run_batch(const std::vector<ManifestEntry>& entries, const BatchOpti
           const detect::DetectedInputs in =
               o.detector->detect(job.opts.video, (fs::path(job.opts.out) / "inputs").string(), true);
           job.opts.boxes = in.boxes;
+          job.opts.boxes_detected = true;
           job.opts.summary_extra["detection"] = in.summary;
           t.decode += since(t0);
           t0 = Clock::now();

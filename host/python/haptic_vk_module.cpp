@@ -214,7 +214,7 @@ py::dict track_dict(haptic_vk::Track&& t) {
 py::dict run(haptic_vk::Model& model, const py::object& video, const py::object& boxes, const py::object& intrinsics,
              const std::string& uplift, std::optional<int> window, float box_scale, const std::string& smoothing,
              bool skip_bad_images, double fps, const std::string& detector_model, const py::object& detector_models,
-             int max_hands, int palm_batch, const py::object& progress) {
+             int max_hands, int palm_batch, const py::object& progress, double min_track_frames) {
   haptic_vk::RunOptions o;
   VideoArg v = video_arg(video, fps);
   if (boxes.is_none()) {
@@ -230,6 +230,7 @@ py::dict run(haptic_vk::Model& model, const py::object& video, const py::object&
   o.uplift = uplift;
   o.window = window;
   o.box_scale = box_scale;
+  o.min_track_frames = min_track_frames;
   o.smoothing = smoothing;
   o.skip_bad_images = skip_bad_images;
   o.detector = detect_options(detector_model, detector_models, max_hands, palm_batch);
@@ -381,10 +382,11 @@ PYBIND11_MODULE(haptic_vk, m) {
       .def("run", &run, "video"_a, "boxes"_a = py::none(), "intrinsics"_a = py::none(), "uplift"_a = "haptic",
            "window"_a = py::none(), "box_scale"_a = 1.0f, "smoothing"_a = "official", "skip_bad_images"_a = false,
            "fps"_a = 30.0, "detector_model"_a = "full", "detector_models"_a = py::none(), "max_hands"_a = 2,
-           "palm_batch"_a = 0, "progress"_a = py::none(),
+           "palm_batch"_a = 0, "progress"_a = py::none(), "min_track_frames"_a = 0.5,
            "`haptic run` without files. video: a path, or frames (T, H, W, 3) uint8 RGB; boxes: a path, "
            "the boxes JSON as a dict, or None (the hand tracker finds them); intrinsics: a dict of "
-           "fx, fy, cx, cy or a tuple (fx, fy, cx, cy). Returns {track id: {npz key: array}}, the keys "
+           "fx, fy, cx, cy or a tuple (fx, fy, cx, cy); min_track_frames: the fraction of frames a track "
+           "needs its own box in (--min-track-frames). Returns {track id: {npz key: array}}, the keys "
            "and dtypes of <track>.npz. progress(stage, done, total) is called as frames are done.")
       .def("forward", &forward, "img"_a, "orig_img"_a,
            "`haptic forward`: the network on img and orig_img, float32 (B, T, 3, 256, 256); a dict "

@@ -107,6 +107,7 @@ struct RunOptions {
   std::string uplift = "haptic";        // "haptic" or "weak2full"
   std::optional<int> window;            // frames per network window; unset: the weights'
   float box_scale = 1.f;
+  double min_track_frames = 0.5;        // a track needs its own box in this fraction of frames
   std::string smoothing = "official";   // "official" or "none"
   bool skip_bad_images = false;
   DetectOptions detector;
