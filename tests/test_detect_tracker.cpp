@@ -298,7 +298,9 @@ TEST(HandSides, VoteConflictAndOutputs) {
   EXPECT_EQ(mem.tracks[1].boxes.size(), 5u);
 }
 
-TEST(HandSides, ThirdSimultaneousHandIsDroppedAndSeparateTracksShareASide) {
+// --max-hands 4 (issue 24): a third and fourth hand at once are written too, as right_1 /
+// left_1, not dropped; tracks that never meet still share their side's track.
+TEST(HandSides, EveryTrackIsWrittenAndSeparateTracksShareASide) {
   auto hand = [](int id, float handed) {
     TrackedHand h;
     h.track_id = id;
@@ -306,20 +308,41 @@ TEST(HandSides, ThirdSimultaneousHandIsDroppedAndSeparateTracksShareASide) {
     h.box = {0, 0, 10, 10};
     return h;
   };
-  // Ids 0 and 1 at once (both right, 0 surer), then 2 (right) alone later.
+  // Ids 0, 1, 3 and 4 at once (0, 1, 3 vote right, 4 left), then 2 (right) alone later. Settled
+  // by |vote|: 0 (0.9) right; 1 (0.6) loses right to 0 and takes left; 4 (0.4) finds both
+  // taken: left_1, its voted side's next track; 3 (0.2) likewise right_1.
   std::vector<FrameHands> frames(3);
-  frames[0].hands = {hand(0, 0.95f), hand(1, 0.8f), hand(3, 0.7f)};
+  frames[0].hands = {hand(0, 0.95f), hand(1, 0.8f), hand(3, 0.7f), hand(4, 0.1f)};
   frames[1].hands = {hand(0, 0.95f), hand(1, 0.8f)};
   frames[2].hands = {hand(2, 0.9f)};
   auto s = assign_sides(frames);
   EXPECT_FALSE(s.at(0).left);
+  EXPECT_EQ(s.at(0).lane, 0);
   EXPECT_TRUE(s.at(1).left);
-  EXPECT_TRUE(s.at(3).dropped);  // right and left both taken in frame 0
-  EXPECT_FALSE(s.at(2).left);    // never with 0: may be right too
+  EXPECT_TRUE(s.at(1).flipped);
+  EXPECT_EQ(s.at(1).lane, 0);
+  EXPECT_TRUE(s.at(4).left);
+  EXPECT_EQ(s.at(4).lane, 1);
+  EXPECT_FALSE(s.at(3).left);
+  EXPECT_FALSE(s.at(3).flipped);
+  EXPECT_EQ(s.at(3).lane, 1);
+  EXPECT_FALSE(s.at(2).left);  // never with 0: may be right too
+  EXPECT_EQ(s.at(2).lane, 0);
   auto tracks = side_tracks(frames, s);
-  ASSERT_EQ(tracks.size(), 2u);
+  std::vector<std::string> ids;
+  for (const auto& t : tracks) ids.push_back(t.id);
+  EXPECT_EQ(ids, (std::vector<std::string>{"right", "left", "right_1", "left_1"}));
+  ASSERT_EQ(tracks.size(), 4u);
   EXPECT_EQ(tracks[0].track_ids, (std::vector<int>{0, 0, 2}));
   EXPECT_EQ(tracks[1].track_ids, (std::vector<int>{1, 1, -1}));
+  EXPECT_EQ(tracks[2].track_ids, (std::vector<int>{3, -1, -1}));
+  EXPECT_EQ(tracks[3].track_ids, (std::vector<int>{4, -1, -1}));
+  // The boxes file holds every track, each with its side.
+  const BoxesFile bf = to_boxes_file(tracks);
+  ASSERT_EQ(bf.tracks.size(), 4u);
+  EXPECT_EQ(bf.tracks[3].id, "left_1");
+  EXPECT_TRUE(bf.tracks[3].left);
+  EXPECT_EQ(output_track_id(false, 2), "right_2");
 }
 
 TEST(DetectDrawing, BonesAndPixelsDrawn) {
@@ -338,6 +361,39 @@ TEST(DetectDrawing, BonesAndPixelsDrawn) {
   const cv::Vec3b wrist = bgr.at<cv::Vec3b>(int(std::lround(h.pixels[1])), int(std::lround(h.pixels[0])));
   EXPECT_EQ(wrist, cv::Vec3b(255, 255, 255));
   EXPECT_GT(cv::countNonZero(bgr.reshape(1) > 0), 200);
+}
+
+// A hand at the right edge of a narrow frame: its label "#0 right" is moved inside the frame,
+// not cut (issue 24). The box and skeleton lie left of the last columns; only a cut label
+// would reach them.
+TEST(DetectDrawing, LabelsStayInsideTheFrame) {
+  TrackedHand h;
+  h.track_id = 0;
+  h.landmarks.handedness = 0.9f;
+  for (int k = 0; k < kLandmarks; ++k) h.pixels[2 * k] = 96.f, h.pixels[2 * k + 1] = 60.f + k;
+  h.box = {94, 58, 100, 84};
+  FrameHands f;
+  f.hands = {h};
+  std::map<int, TrackSide> sides;
+  sides[0].track_id = 0;
+  cv::Mat bgr(200, 120, CV_8UC3, cv::Scalar::all(0));
+  draw_detect_frame(bgr, f, sides);
+  const cv::Mat edge = bgr.colRange(bgr.cols - 3, bgr.cols).reshape(1);
+  EXPECT_EQ(cv::countNonZero(edge), 0) << "the label runs off the frame's right edge";
+  EXPECT_GT(cv::countNonZero(bgr.colRange(0, 90).reshape(1)), 20) << "the label is drawn left of the box";
+}
+
+// The video is drawn scaled: the hands' pixels follow the frame (a 4K clip's detect.mp4 at 1280).
+TEST(DetectDrawing, ScaledFramesScaleTheHands) {
+  FakeModels m;
+  HandTracker tr(m);
+  std::vector<FrameHands> frames = {tr.process(frame_of({{160, 120, 60, kRed}}))};
+  auto sides = assign_sides(frames);
+  cv::Mat half(120, 160, CV_8UC3, cv::Scalar::all(0));
+  draw_detect_frame(half, frames[0], sides, {320, 240});
+  const TrackedHand& h = frames[0].hands[0];
+  const int x = int(std::lround((h.pixels[0] + 0.5f) * 0.5f - 0.5f)), y = int(std::lround((h.pixels[1] + 0.5f) * 0.5f - 0.5f));
+  EXPECT_EQ(half.at<cv::Vec3b>(y, x), cv::Vec3b(255, 255, 255));
 }
 
 // Palm passes run ahead in batches (as on a GPU) give the same frames as one pass per frame:

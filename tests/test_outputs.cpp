@@ -730,3 +730,21 @@ TEST(Outputs, BoundedOverlayMatchesTheFullSizeOne) {
   EXPECT_GT(cv::countNonZero(m2), 0.02 * m2.total());
   EXPECT_LT(cv::countNonZero(x), 0.015 * x.total());
 }
+
+// overlay.mp4's note on interpolated frames fits a narrow (portrait) frame: the font shrinks
+// and the text stays inside, instead of running off the right edge (issue 24).
+TEST(Outputs, InterpolatedNoteFitsANarrowFrame) {
+  const std::vector<int64_t> no_faces;
+  haptic::OverlayHand h;
+  h.faces = &no_faces;  // no mesh: only the note is drawn
+  h.intr = {500, 500, 180, 320};
+  h.interpolated = true;
+  for (const cv::Size size : {cv::Size(360, 640), cv::Size(1280, 720)}) {
+    cv::Mat bgr(size, CV_8UC3, cv::Scalar::all(0));
+    haptic::Rasterizer r(bgr.cols, bgr.rows);
+    haptic::draw_hands(r, bgr, {h}, bgr.size());
+    EXPECT_GT(cv::countNonZero(bgr.reshape(1)), 100) << size << ": the note is drawn";
+    EXPECT_EQ(cv::countNonZero(bgr.colRange(bgr.cols - 3, bgr.cols).reshape(1)), 0)
+        << size << ": the note runs off the right edge";
+  }
+}

@@ -193,3 +193,21 @@ TEST(VideoSourceFolder, TruncatedJpegIsNamed) {
   EXPECT_FALSE(v.is_bad(1));
   EXPECT_EQ(v.declared_frames(), 4);
 }
+
+// A folder whose images differ in size: the error names the file to fix and the image whose
+// size the folder took, not just a frame number.
+TEST(VideoSourceFolder, MixedSizesNameTheFile) {
+  test::TempDir tmp;
+  fs::create_directories(tmp / "frames");
+  for (int i = 0; i < 3; ++i)
+    cv::imwrite(tmp / ("frames/f" + std::to_string(i) + ".png"),
+                cv::Mat(i == 2 ? 40 : 48, 64, CV_8UC3, cv::Scalar(30, 120, 200)));
+  VideoSource v(tmp / "frames");
+  cv::Mat rgb;
+  EXPECT_TRUE(v.next(rgb));
+  EXPECT_TRUE(v.next(rgb));
+  const std::string e = test::error_of([&] { v.next(rgb); });
+  EXPECT_EQ(e.rfind(tmp / "frames/f2.png", 0), 0u) << e;  // the line starts with the file
+  EXPECT_NE(e.find("64x40"), std::string::npos) << e;
+  EXPECT_NE(e.find("f0.png"), std::string::npos) << e;
+}
