@@ -74,6 +74,19 @@ TEST(FillGaps, SkipsTracksWithBoxesInFewerThanHalfTheFrames) {
   EXPECT_FALSE(fill_gaps({}).has_value());
 }
 
+// --min-track-frames: the fraction is the user's; a track without any box is never kept.
+TEST(FillGaps, MinTrackFramesLowersTheRule) {
+  std::vector<std::optional<Box>> b(10);
+  b[2] = b[3] = b[7] = Box{0, 0, 4, 4};
+  std::string why;
+  EXPECT_FALSE(fill_gaps(b, &why).has_value());
+  EXPECT_NE(why.find("3 of 10 frames (fewer than half, --min-track-frames 0.5)"), std::string::npos) << why;
+  EXPECT_TRUE(fill_gaps(b, nullptr, 0.3).has_value());
+  EXPECT_FALSE(fill_gaps(b, &why, 0.35).has_value());
+  EXPECT_NE(why.find("fewer than 35%, --min-track-frames 0.35"), std::string::npos) << why;
+  EXPECT_FALSE(fill_gaps(std::vector<std::optional<Box>>(4), nullptr, 0.01).has_value());
+}
+
 TEST(CentreScale, OfficialRepresentation) {
   CentreScale cs = centre_scale({Box{10, 20, 110, 70}});
   EXPECT_FLOAT_EQ(cs.centre[0], 60.f);
