@@ -91,7 +91,7 @@ const Command kDetect("detect", [](CLI::App& app) {
       ->check(video_size_check());
   c->add_flag("--force", o->force, "replace a non-empty --out that holds other files than an earlier "
                                    "detection's (default: refuse)");
-  c->add_flag("-q,--quiet", o->quiet, "no progress line");
+  c->add_flag("-q,--quiet", o->quiet, "no progress lines (tracking, writing detect.mp4)");
   c->callback([o] { run_detect(*o); });
 });
 

@@ -7,7 +7,8 @@
 namespace haptic::detect {
 
 void add_detect_options(CLI::App& c, DetectCli& o, const char* model_flag) {
-  c.add_option("--max-hands", o.max_hands, "hands tracked at most (default 2)")->check(CLI::Range(1, 16));
+  c.add_option("--max-hands", o.max_hands, "hands tracked at most (default 2; a third hand at once is written as right_1 or "
+                                        "left_1, and so on)")->check(CLI::Range(1, 16));
   c.add_option(model_flag, o.model, "MediaPipe Hands models: full (default) or lite")
       ->check(CLI::IsMember({"full", "lite"}));
   c.add_option("--palm-batch", o.palm_batch,
