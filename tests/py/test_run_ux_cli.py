@@ -134,6 +134,14 @@ def main():
         last = r.stderr.strip().splitlines()[-1] if r.stderr.strip() else ""
         check("end to end" in last and "detect " in last and "network" in last and "writing" in last,
               f"run's last line gives every stage ({last})")
+        # Too few hands again, into the folder of that finished run: the run stays whole and the
+        # detection goes beside it.
+        r = run([haptic, "run", "--video", mixed, "--out", out, "--quiet"] + common)
+        beside = out + ".detection"
+        check(r.returncode == 1 and os.path.exists(os.path.join(out, "summary.json")) and
+              os.path.exists(os.path.join(beside, "inputs", "boxes.json")) and beside in error_line(r),
+              f"a failed rerun leaves the finished run and keeps its detection beside it ({error_line(r)})")
+        shutil.rmtree(beside, ignore_errors=True)
         # The kept boxes passed back into the same folder: carried into the new run, not lost.
         out2 = j("few2")
         r = run([haptic, "run", "--video", mixed, "--out", out2, "--quiet"] + common)
