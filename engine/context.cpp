@@ -156,6 +156,16 @@ DeviceInfo describe(VkPhysicalDevice pd, uint32_t index) {
   d.api_version = p.apiVersion;
   d.driver = has_driver_props ? std::string(drv.driverName) + " " + drv.driverInfo : "";
   d.subgroup_size = sub.subgroupSize;
+  d.subgroup_arithmetic = (sub.supportedStages & VK_SHADER_STAGE_COMPUTE_BIT) &&
+                          (sub.supportedOperations & VK_SUBGROUP_FEATURE_ARITHMETIC_BIT);
+  d.texel_buffers = true;
+  for (VkFormat f : {VK_FORMAT_R32_SFLOAT, VK_FORMAT_R32G32B32A32_SFLOAT, VK_FORMAT_R16_SFLOAT,
+                     VK_FORMAT_R16G16B16A16_SFLOAT}) {
+    VkFormatProperties fp{};
+    vkGetPhysicalDeviceFormatProperties(pd, f, &fp);
+    d.texel_buffers = d.texel_buffers && (fp.bufferFeatures & VK_FORMAT_FEATURE_UNIFORM_TEXEL_BUFFER_BIT);
+  }
+  d.max_texel_elements = p.limits.maxTexelBufferElements;
   d.max_shared_memory = p.limits.maxComputeSharedMemorySize;
   d.max_workgroup_invocations = p.limits.maxComputeWorkGroupInvocations;
   d.max_storage_buffer_range = p.limits.maxStorageBufferRange;

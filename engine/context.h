@@ -27,6 +27,12 @@ struct DeviceInfo {
   // we can compile; NVIDIA drivers offer both.)
   bool coop_matmul_f16 = false;
   uint32_t subgroup_size = 0;
+  // Subgroup arithmetic (subgroupAdd, ...) in compute shaders: kernels/layernorm_rows.comp.
+  bool subgroup_arithmetic = false;
+  // Every texel format the kernels read (R32F, RGBA32F, R16F, RGBA16F) usable as a uniform
+  // texel buffer; without it no op binds texels (ops::Gpu::texels_fit).
+  bool texel_buffers = false;
+  uint32_t max_texel_elements = 0;  // maxTexelBufferElements
   uint32_t max_shared_memory = 0;   // maxComputeSharedMemorySize, bytes
   uint32_t max_workgroup_invocations = 0;
   uint64_t max_storage_buffer_range = 0;

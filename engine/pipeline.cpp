@@ -1,5 +1,7 @@
 #include "engine/pipeline.h"
 
+#include "engine/shader_limits.h"
+
 #include <cctype>
 #include <cstdlib>
 #include <filesystem>
@@ -92,6 +94,8 @@ const Pipeline& PipelineCache::get(const std::string& name, std::span<const uint
     throw Error("shader " + name + " needs " + std::to_string(push_bytes) +
                 " bytes of push constants; the device allows " +
                 std::to_string(ctx_.limits().maxPushConstantsSize));
+  // Workgroup size and shared memory against the device (engine/shader_limits.h).
+  if (std::string e = exceeded_limit(name, shader_needs(spirv, spec), ctx_.limits()); !e.empty()) throw Error(e);
 
   auto p = std::make_unique<Pipeline>();
   p->name = name;

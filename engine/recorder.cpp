@@ -192,8 +192,13 @@ void Recorder::dispatch(const Pipeline& p, const std::vector<Binding>& bindings,
                   ", given as " + (b.texels != VK_FORMAT_UNDEFINED ? "texels" : "a storage buffer"));
     if (b.texels != VK_FORMAT_UNDEFINED && b.write)
       throw Error("shader " + p.name + ": texel buffers are read-only");
+    if (b.texels == VK_FORMAT_UNDEFINED && b.slice.size > ctx_.limits().maxStorageBufferRange)
+      throw Error("shader " + p.name + ": binding " + std::to_string(i) + " of " + std::to_string(b.slice.size) +
+                  " bytes; the device's maxStorageBufferRange is " +
+                  std::to_string(ctx_.limits().maxStorageBufferRange));
   }
   access(bindings);
+  shaders_run_.insert(p.name);
 
   VkDescriptorSet set = allocate_set(p);
   std::vector<VkDescriptorBufferInfo> infos(bindings.size());

@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <initializer_list>
 #include <map>
+#include <set>
 #include <tuple>
 #include <string>
 #include <vector>
@@ -59,6 +60,11 @@ class Recorder {
   uint32_t dispatch_count() const { return dispatches_; }
   uint32_t barrier_count() const { return barriers_; }
   const std::vector<DispatchTiming>& timings() const { return timings_; }
+  // The shaders (Pipeline::name) dispatched since the last clear_shaders_run(), across
+  // recordings: what an op actually ran after its per-device and per-call fallbacks, for the
+  // kernel self-check's report and the tests that ask for one variant.
+  const std::set<std::string>& shaders_run() const { return shaders_run_; }
+  void clear_shaders_run() { shaders_run_.clear(); }
 
  private:
   struct Range {
@@ -98,6 +104,7 @@ class Recorder {
   uint32_t query_capacity_ = 0, queries_used_ = 0;
   std::vector<std::string> labels_;
   std::vector<DispatchTiming> timings_;
+  std::set<std::string> shaders_run_;
 };
 
 }  // namespace hvk

@@ -50,8 +50,11 @@ void list_devices(std::optional<uint32_t> want) {
                 d.storage_16bit ? "yes" : "no", d.shader_float16 ? "yes" : "no",
                 d.cooperative_matrix ? "advertised" : "no",
                 d.coop_matmul_f16 ? "used" : "no");
-    std::printf("      subgroup size: %u, max shared memory: %u bytes, max workgroup: %u\n",
-                d.subgroup_size, d.max_shared_memory, d.max_workgroup_invocations);
+    std::printf("      subgroup size: %u (arithmetic %s), max shared memory: %u bytes, max workgroup: %u\n",
+                d.subgroup_size, d.subgroup_arithmetic ? "yes" : "no", d.max_shared_memory,
+                d.max_workgroup_invocations);
+    std::printf("      texel buffers: %s, up to %u texels\n", d.texel_buffers ? "yes" : "no (formats missing)",
+                d.max_texel_elements);
     std::printf("      device-local heaps: %s, other heaps: %s, max storage buffer: %s\n",
                 mib(d.device_local_bytes).c_str(), mib(d.host_bytes).c_str(),
                 mib(d.max_storage_buffer_range).c_str());

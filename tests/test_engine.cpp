@@ -1,6 +1,7 @@
 // The engine on its own: device choice, the recorder's hazard tracking (a barrier exactly where
 // a dispatch touches what an earlier, unsynchronised one wrote or read), the pipeline cache and
 // its file, arenas, transfers, timestamps.
+#include "engine/shader_limits.h"
 #include "kernels/embedded.h"
 #include "model/ops/device.h"
 #include "tests/testutil.h"
@@ -17,6 +18,39 @@ hvk::DeviceInfo fake(uint32_t i, const char* type) {
   d.type = type;
   d.name = type;
   return d;
+}
+
+// The SPIR-V reader behind PipelineCache's limit check (engine/shader_limits.h): fixed and
+// specialised workgroup sizes, shared arrays of constant and of specialised length, and the
+// refusal naming the limit and both values.
+TEST(Engine, ShaderNeedsFromSpirvAndTheLimitsTheyExceed) {
+  // local_size 16×16; xs[16][65] + ws[16][65] floats (BK 16, BM = BN 64, padded by one).
+  const auto tiled = hvk::shader_needs(kernels::get("matmul_tiled").code(), {});
+  EXPECT_EQ(tiled.local[0], 16u);
+  EXPECT_EQ(tiled.local[1], 16u);
+  EXPECT_EQ(tiled.local[2], 1u);
+  EXPECT_TRUE(tiled.shared_known);
+  EXPECT_EQ(tiled.shared_bytes, 2u * 16 * 65 * 4);
+  // local_size_x_id 0 and WG (id 1): q_s[256] + w_s[WG] + red[WG] floats.
+  const std::vector<uint32_t> spec = {128u, 128u};
+  const auto attn = hvk::shader_needs(kernels::get("attention").code(), spec);
+  EXPECT_EQ(attn.local[0], 128u);
+  EXPECT_EQ(attn.local[1], 1u);
+  EXPECT_EQ(attn.shared_bytes, (256u + 128 + 128) * 4);
+  VkPhysicalDeviceLimits lim{};
+  lim.maxComputeWorkGroupInvocations = 256;
+  lim.maxComputeWorkGroupSize[0] = lim.maxComputeWorkGroupSize[1] = 256;
+  lim.maxComputeWorkGroupSize[2] = 64;
+  lim.maxComputeSharedMemorySize = 32768;  // SwiftShader's
+  EXPECT_EQ(hvk::exceeded_limit("matmul_tiled", tiled, lim), "");
+  lim.maxComputeWorkGroupInvocations = 128;  // the spec's minimum
+  EXPECT_EQ(hvk::exceeded_limit("matmul_tiled", tiled, lim),
+            "shader matmul_tiled: a workgroup of 256 invocations; the device's "
+            "maxComputeWorkGroupInvocations is 128");
+  lim.maxComputeWorkGroupInvocations = 256;
+  lim.maxComputeSharedMemorySize = 8192;
+  EXPECT_EQ(hvk::exceeded_limit("matmul_tiled", tiled, lim),
+            "shader matmul_tiled: 8320 bytes of shared memory; the device's maxComputeSharedMemorySize is 8192");
 }
 
 TEST(Engine, DeviceChoicePrefersDiscreteThenIntegratedThenCpu) {

@@ -102,7 +102,10 @@ void conv2d(Gpu& g, const Conv2D& a, const char* label) {
   // be made (offset, size) the tiled kernel runs instead.
   const bool v4 = I % 4 == 0;
   const bool texels = g.texels_fit(a.x, v4 ? 16 : 4) && g.texels_fit(a.w, v4 ? 8 : 2);
-  if (conv_family(g.ctx.info(), a.kernel) == ConvKernel::Tiled || !texels) {
+  // The tiled kernel's fixed 16×16 workgroup needs 256 invocations (the spec's minimum is 128):
+  // below that, lanes where its texels fit, else the pipeline's limit check refuses, naming it.
+  const bool tiled_fits = g.ctx.limits().maxComputeWorkGroupInvocations >= 256;
+  if ((conv_family(g.ctx.info(), a.kernel) == ConvKernel::Tiled && tiled_fits) || !texels) {
     const hvk::Pipeline& p = g.pipeline("conv2d_tiled", 6, sizeof(push),
                                         {16u, 0u, 0u, flags[0], flags[1], flags[2], flags[3], flags[4]});
     const auto [gy, gz] = rows_yz(g, (M + 63) / 64);

@@ -11,7 +11,7 @@ namespace haptic::ops {
 
 namespace {
 
-constexpr uint32_t kLocal = 256;
+constexpr uint32_t kLocal = 256;  // preferred; Gpu::local_1d fits it to the device
 
 void need(const Slice& s, size_t bytes, const char* what, const char* label) {
   if (!s || s.size < bytes)
@@ -40,9 +40,9 @@ void elementwise(Gpu& g, EwOp op, Activation act, const Slice& a, const Slice& b
     uint32_t n, c;
   } push{uint32_t(n / d), uint32_t(c ? c / d : 1)};
   const hvk::Pipeline& p = g.pipeline(v4 ? "det_elementwise_v4" : "det_elementwise", 3,
-                                      sizeof(push), {kLocal, op, static_cast<uint32_t>(act)});
+                                      sizeof(push), {g.local_1d(kLocal), op, static_cast<uint32_t>(act)});
   g.dispatch_1d(p, {hvk::in(a), hvk::in(b ? b : g.dummy), hvk::out(y)}, &push, sizeof(push), n / d,
-                kLocal, label);
+                g.local_1d(kLocal), label);
 }
 
 // TFLite's SAME/VALID padding, as in conv.cpp.
@@ -92,9 +92,9 @@ void max_pool2d(Gpu& g, const Slice& x, ref::Nhwc xs, const Slice& y, ref::Nhwc 
          uint32_t(win.kh), uint32_t(win.kw), uint32_t(win.stride_h), uint32_t(win.stride_w),
          uint32_t(pt), uint32_t(pl)};
   const hvk::Pipeline& p = g.pipeline(v4 ? "max_pool_v4" : "max_pool", 2, sizeof(push),
-                                      {kLocal, static_cast<uint32_t>(win.act)});
+                                      {g.local_1d(kLocal), static_cast<uint32_t>(win.act)});
   g.dispatch_1d(p, {hvk::in(x), hvk::out(y)}, &push, sizeof(push), uint64_t(ys.size()) / (v4 ? 4 : 1),
-                kLocal, label);
+                g.local_1d(kLocal), label);
 }
 
 void pad(Gpu& g, const Slice& x, ref::Nhwc xs, const Slice& y, ref::Nhwc ys, const int pads[4][2],
@@ -113,8 +113,8 @@ void pad(Gpu& g, const Slice& x, ref::Nhwc xs, const Slice& y, ref::Nhwc ys, con
   } push{uint32_t(xs.n), uint32_t(xs.h), uint32_t(xs.w), uint32_t(xs.c / d),
          uint32_t(ys.n), uint32_t(ys.h), uint32_t(ys.w), uint32_t(ys.c / d),
          uint32_t(pads[0][0]), uint32_t(pads[1][0]), uint32_t(pads[2][0]), uint32_t(pads[3][0] / d)};
-  const hvk::Pipeline& p = g.pipeline(v4 ? "pad_nhwc_v4" : "pad_nhwc", 2, sizeof(push), {kLocal});
-  g.dispatch_1d(p, {hvk::in(x), hvk::out(y)}, &push, sizeof(push), ys.size() / d, kLocal, label);
+  const hvk::Pipeline& p = g.pipeline(v4 ? "pad_nhwc_v4" : "pad_nhwc", 2, sizeof(push), {g.local_1d(kLocal)});
+  g.dispatch_1d(p, {hvk::in(x), hvk::out(y)}, &push, sizeof(push), ys.size() / d, g.local_1d(kLocal), label);
 }
 
 void resize_bilinear(Gpu& g, const Slice& x, ref::Nhwc xs, const Slice& y, ref::Nhwc ys,
@@ -139,8 +139,8 @@ void resize_bilinear(Gpu& g, const Slice& x, ref::Nhwc xs, const Slice& y, ref::
          uint32_t(ys.h), uint32_t(ys.w), scale(xs.h, ys.h), scale(xs.w, ys.w),
          half_pixel_centers ? 1u : 0u};
   const hvk::Pipeline& p =
-      g.pipeline(v4 ? "resize_bilinear_v4" : "resize_bilinear", 2, sizeof(push), {kLocal});
-  g.dispatch_1d(p, {hvk::in(x), hvk::out(y)}, &push, sizeof(push), ys.size() / (v4 ? 4 : 1), kLocal,
+      g.pipeline(v4 ? "resize_bilinear_v4" : "resize_bilinear", 2, sizeof(push), {g.local_1d(kLocal)});
+  g.dispatch_1d(p, {hvk::in(x), hvk::out(y)}, &push, sizeof(push), ys.size() / (v4 ? 4 : 1), g.local_1d(kLocal),
                 label);
 }
 
@@ -171,10 +171,10 @@ void concat_part(Gpu& g, const Slice& x, size_t outer, size_t inner, const Slice
   struct {
     uint32_t outer, inner, ldy, off;
   } push{uint32_t(outer), uint32_t(inner / d), uint32_t(ldy / d), uint32_t(off / d)};
-  const hvk::Pipeline& p = g.pipeline(v4 ? "concat_rows_v4" : "concat_rows", 2, sizeof(push), {kLocal});
+  const hvk::Pipeline& p = g.pipeline(v4 ? "concat_rows_v4" : "concat_rows", 2, sizeof(push), {g.local_1d(kLocal)});
   // The hazard tracker sees the whole of y written; concatenation parts write disjoint columns,
   // which costs at most a barrier between parts.
-  g.dispatch_1d(p, {hvk::in(x), hvk::out(y)}, &push, sizeof(push), outer * inner / d, kLocal, label);
+  g.dispatch_1d(p, {hvk::in(x), hvk::out(y)}, &push, sizeof(push), outer * inner / d, g.local_1d(kLocal), label);
 }
 
 }  // namespace haptic::ops

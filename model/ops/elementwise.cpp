@@ -12,12 +12,13 @@ enum Op : uint32_t { kAdd = 0, kAddRow = 1, kScale = 2, kAddRowTo = 3 };
 
 void run(Gpu& g, Op op, const Slice& x, const Slice& y, const Slice& o, uint64_t n, uint32_t cols,
          float alpha, const char* label) {
-  const hvk::Pipeline& p = g.pipeline("elementwise", 3, sizeof(EwPush), {256u, op});
+  const uint32_t local = g.local_1d(256);
+  const hvk::Pipeline& p = g.pipeline("elementwise", 3, sizeof(EwPush), {local, op});
   EwPush push{static_cast<uint32_t>(n), cols, alpha, 0, 0, 0};
   // The in-place ops write X; the others leave it alone. Tell the hazard tracker the truth.
   hvk::Binding bx = op == kAddRowTo ? hvk::in(x) : hvk::out(x);
   hvk::Binding bo = op == kAddRowTo ? hvk::out(o) : hvk::in(o);
-  g.dispatch_1d(p, {bx, hvk::in(y), bo}, &push, sizeof(push), n, 256, label);
+  g.dispatch_1d(p, {bx, hvk::in(y), bo}, &push, sizeof(push), n, local, label);
 }
 }  // namespace
 

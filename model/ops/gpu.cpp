@@ -17,8 +17,16 @@ const hvk::Pipeline& Gpu::pipeline(const char* shader, uint32_t bindings, uint32
 
 bool Gpu::texels_fit(const Slice& s, uint32_t texel_bytes) const {
   const auto& lim = ctx.limits();
-  return s.offset % lim.minTexelBufferOffsetAlignment == 0 && s.size >= texel_bytes &&
+  return ctx.info().texel_buffers && s.offset % lim.minTexelBufferOffsetAlignment == 0 && s.size >= texel_bytes &&
          s.size / texel_bytes <= lim.maxTexelBufferElements;
+}
+
+uint32_t Gpu::local_1d(uint32_t preferred) const {
+  const auto& lim = ctx.limits();
+  const uint32_t cap = std::min({preferred, lim.maxComputeWorkGroupInvocations, lim.maxComputeWorkGroupSize[0]});
+  uint32_t l = 1;
+  while (l * 2 <= cap) l *= 2;
+  return l;
 }
 
 void Gpu::dispatch_1d(const hvk::Pipeline& p, std::initializer_list<hvk::Binding> b,

@@ -30,6 +30,7 @@ void layernorm(Gpu& g, const Slice& x, const Slice& gamma, const Slice& beta, co
   const uint32_t nv = (static_cast<uint32_t>(cols) / 4 + kLanes - 1) / kLanes;
   const bool fits = cols % 4 == 0 && push.ldx % 4 == 0 && push.ldy % 4 == 0 && x_off % 4 == 0 &&
                     y_off % 4 == 0 && nv <= kVec4PerLane && g.ctx.info().subgroup_size >= kLanes &&
+                    g.ctx.info().subgroup_arithmetic &&
                     g.texels_fit(x, 16) && g.texels_fit(gamma, 16) && g.texels_fit(beta, 16);
   const char* force = std::getenv("HAPTIC_LAYERNORM_KERNEL");
   // Unforced: what the device's self-check let through, where it ran.
@@ -45,7 +46,7 @@ void layernorm(Gpu& g, const Slice& x, const Slice& gamma, const Slice& beta, co
     return;
   }
   // A workgroup per row; 256 lanes is enough for 1280 columns and small rows waste little.
-  uint32_t local = cols >= 256 ? 256 : cols >= 64 ? 64 : 32;
+  uint32_t local = g.local_1d(cols >= 256 ? 256 : cols >= 64 ? 64 : 32);
   const hvk::Pipeline& p = g.pipeline("layernorm", 4, sizeof(LnPush), {local});
   uint32_t limit = g.ctx.limits().maxComputeWorkGroupCount[0];
   uint32_t gx = std::min<uint32_t>(rows, limit), gy = (rows + gx - 1) / gx;

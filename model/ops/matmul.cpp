@@ -48,7 +48,9 @@ Plan plan(const Gpu& g, const Linear& a, uint32_t ldx) {
     }
     return {a.w_f16 ? "matmul_lp_f16w" : "matmul_lp", 8, 1, tm, tn, 8 * tn, tm, true};
   }
-  if (k == MatmulKernel::Tiled) return {a.w_f16 ? "matmul_tiled_f16w" : "matmul_tiled", 16, 16, 4, 4, 64, 64};
+  // The tiled kernel's fixed 16×16 workgroup, where the device allows 256 invocations (the
+  // spec's minimum is 128); the generic kernel's 64 fit everywhere.
+  if (k == MatmulKernel::Tiled && g.ctx.limits().maxComputeWorkGroupInvocations >= 256) return {a.w_f16 ? "matmul_tiled_f16w" : "matmul_tiled", 16, 16, 4, 4, 64, 64};
   // Rows of a few tokens want one row per invocation and wide workgroups along N; many rows
   // want square 4×4 register blocks.
   const bool thin = a.M <= 8;

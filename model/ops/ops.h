@@ -29,6 +29,10 @@ class Gpu {
   // texel_mask: the bindings the shader reads as texel buffers (hvk::Pipeline).
   const hvk::Pipeline& pipeline(const char* shader, uint32_t bindings, uint32_t push_bytes,
                                 std::initializer_list<uint32_t> spec, uint32_t texel_mask = 0);
+  // The largest power of two up to `preferred` that the device's workgroup limits
+  // (maxComputeWorkGroupInvocations, maxComputeWorkGroupSize[0]) allow: the local size of the
+  // 1-D kernels whose results do not depend on it (256 everywhere the spec's 128 is not the limit).
+  uint32_t local_1d(uint32_t preferred) const;
   // Workgroup counts for `n` invocations of `local` each, spread over x and y past the
   // 65535 limit of x.
   void dispatch_1d(const hvk::Pipeline& p, std::initializer_list<hvk::Binding> b, const void* push,

@@ -16,12 +16,13 @@ void patch_embed(Gpu& g, const PatchEmbed& a) {
   const uint64_t rows = static_cast<uint64_t>(a.N) * gh * gw;
   if (a.cols.size < rows * kk * sizeof(float))
     throw std::invalid_argument("patch_embed: scratch too small");
-  const hvk::Pipeline& p = g.pipeline("im2col_patch", 2, sizeof(Im2colPush), {256u});
+  const uint32_t local = g.local_1d(256);
+  const hvk::Pipeline& p = g.pipeline("im2col_patch", 2, sizeof(Im2colPush), {local});
   Im2colPush push{static_cast<uint32_t>(a.N), static_cast<uint32_t>(a.H),
                   static_cast<uint32_t>(a.Wfull), static_cast<uint32_t>(a.col0),
                   static_cast<uint32_t>(a.Wc), static_cast<uint32_t>(a.pad),
                   static_cast<uint32_t>(a.patch), static_cast<uint32_t>(gh), static_cast<uint32_t>(gw)};
-  g.dispatch_1d(p, {hvk::in(a.img), hvk::out(a.cols)}, &push, sizeof(push), rows * kk, 256,
+  g.dispatch_1d(p, {hvk::in(a.img), hvk::out(a.cols)}, &push, sizeof(push), rows * kk, local,
                 "im2col_patch");
   Linear l;
   l.x = a.cols;
