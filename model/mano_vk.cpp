@@ -1,5 +1,6 @@
 #include "model/mano_vk.h"
 
+#include "model/ops/kernel_self_check.h"
 #include "model/ref/mano_ref.h"
 
 #include <algorithm>
@@ -48,8 +49,13 @@ ManoVk::ManoVk(const ManoModel& m, ops::Device& dev, hvk::Arena& w) : m_(m) {
   parents_ = put(dev, w, m_.parents);
   v_template_ = put(dev, w, m_.v_template);
   shapedirs_ = put(dev, w, m_.shapedirs.empty() ? std::vector<float>(1, 0.f) : m_.shapedirs);
+  // The generic kernel's layout always: it is also the fallback of a call whose activations
+  // the lp kernel cannot bind as texels (record()).
+  posedirs_ = put(dev, w, m_.posedirs);
+  weights_ = put(dev, w, m_.lbs_weights);
   const char* force = std::getenv("HAPTIC_MANO_KERNEL");
-  lp_ = force ? std::string(force) == "lp" : dev.ctx().info().type == "cpu";
+  // Unforced: what the device's self-check let through, where it ran (CPU devices prefer lp).
+  lp_ = force ? std::string(force) == "lp" : ops::checked_mano_lp(dev.ctx().info(), dev.ctx().info().type == "cpu");
   const uint32_t P = m_.P();
   p4_ = (P + 3) / 4 * 4;
   if (lp_) {
@@ -58,11 +64,13 @@ ManoVk::ManoVk(const ManoModel& m, ops::Device& dev, hvk::Arena& w) : m_(m) {
     std::vector<float> pd(std::max<size_t>(V3 * p4_, 1), 0.f);
     for (size_t k = 0; k < P; ++k)
       for (size_t col = 0; col < V3; ++col) pd[col * p4_ + k] = m_.posedirs[k * V3 + col];
-    posedirs_ = put(dev, w, pd);
-  } else {
-    posedirs_ = put(dev, w, m_.posedirs);
+    posedirs_lp_ = put(dev, w, pd);
+    // MANO's 778 vertices make 79356 RGBA32F texels of correctives, past the 65536 that
+    // SwiftShader (and the spec's minimum) allows: such a model runs the generic kernel.
+    const ops::Gpu& g = dev.gpu();
+    lp_ = g.texels_fit(posedirs_lp_, 16) && g.texels_fit(v_template_, 4) && g.texels_fit(shapedirs_, 4) &&
+          g.texels_fit(weights_, 4);
   }
-  weights_ = put(dev, w, m_.lbs_weights);
   joint_map_ = put(dev, w, m_.joint_map);
   tips_ = put(dev, w, m_.fingertips.empty() ? std::vector<int32_t>(1, 0) : m_.fingertips);
 }
@@ -73,29 +81,32 @@ ManoVk::Out ManoVk::record(ops::Gpu& g, hvk::Arena& acts, const hvk::Slice& R, u
   const size_t f = sizeof(float);
   Out o;
   hvk::Slice A = acts.alloc(size_t(N) * J * 12 * f);
-  const uint32_t ldf = lp_ ? p4_ : P;
-  hvk::Slice feat = acts.alloc(std::max<size_t>(size_t(N) * ldf, 1) * f);
+  // Room for rows of P4 (the lp kernel's) or of P (the generic one's).
+  hvk::Slice feat = acts.alloc(std::max<size_t>(size_t(N) * p4_, 1) * f);
   o.joints16 = acts.alloc(size_t(N) * J * 3 * f);
   o.vertices = acts.alloc(size_t(N) * V * 3 * f);
   o.joints = acts.alloc(size_t(N) * K * 3 * f);
+  // This call's inputs as texels too (their offsets on the device's texel alignment, their
+  // sizes within its texel count), else the generic kernel.
+  const bool lp = lp_ && g.texels_fit(betas, 4) && g.texels_fit(feat, 16) && g.texels_fit(A, 16);
+  const uint32_t ldf = lp ? p4_ : P;
 
   PosePush pp{uint32_t(N), J, nb, r_off, b_off, ldb, ldf};
   const auto& pose = g.pipeline("mano_pose", 8, sizeof(pp), {32u});
   g.dispatch_1d(pose, {hvk::in(R), hvk::in(betas), hvk::in(j_template_), hvk::in(j_shapedirs_),
                        hvk::in(parents_), hvk::out(A), hvk::out(o.joints16), hvk::out(feat)},
                 &pp, sizeof(pp), uint64_t(N), 32, "mano pose");
-  if (lp_) {
+  if (lp) {
     SkinLpPush sp{uint32_t(N), V, J, nb, b_off, ldb, p4_};
     const uint32_t tn = kSkinItems, tv = kSkinVerts;
     // Every input as texels (kernels/mano_skin_lp.comp): R32F for the float arrays, RGBA32F for
-    // the vec4 ones. The arena's and the weights' slices start on 16 bytes, which lavapipe's
-    // texel alignment asks; a device asking more gets the recorder's error naming it.
+    // the vec4 ones.
     const auto& skin = g.pipeline("mano_skin_lp", 8, sizeof(sp), {8u, tn, tv}, 0b1111111u);
     const uint64_t blocks = (uint64_t(N) + tn - 1) / tn * ((V + tv - 1) / tv);
     constexpr VkFormat kF = VK_FORMAT_R32_SFLOAT, kV4 = VK_FORMAT_R32G32B32A32_SFLOAT;
     g.dispatch_1d(skin, {hvk::in_texels(betas, kF), hvk::in_texels(feat, kV4), hvk::in_texels(A, kV4),
                          hvk::in_texels(v_template_, kF), hvk::in_texels(shapedirs_, kF),
-                         hvk::in_texels(posedirs_, kV4), hvk::in_texels(weights_, kF), hvk::out(o.vertices)},
+                         hvk::in_texels(posedirs_lp_, kV4), hvk::in_texels(weights_, kF), hvk::out(o.vertices)},
                   &sp, sizeof(sp), blocks, 8, "mano skin");
   } else {
     SkinPush sp{uint32_t(N), V, J, nb, b_off, ldb};

@@ -10,8 +10,11 @@ namespace haptic {
 class ManoVk {
  public:
   // Uploads the model into `weights` once, laid out for the skinning kernel of the device: on
-  // CPU devices (lavapipe) kernels/mano_skin_lp.comp, elsewhere mano_skin.comp.
-  // HAPTIC_MANO_KERNEL=generic|lp forces one, for tests and benchmarks comparing them.
+  // CPU devices (lavapipe) kernels/mano_skin_lp.comp where its texel buffers fit the device's
+  // limits and the self-check let it through, elsewhere mano_skin.comp (whose layout is always
+  // uploaded: a call whose activations do not fit as texels falls back to it).
+  // HAPTIC_MANO_KERNEL=generic|lp forces one, for tests and benchmarks comparing them (lp still
+  // only where it fits; Recorder::shaders_run() says what ran).
   ManoVk(const ManoModel& m, ops::Device& dev, hvk::Arena& weights);
   const ManoModel& model() const { return m_; }
 
@@ -27,9 +30,9 @@ class ManoVk {
 
  private:
   ManoModel m_;
-  bool lp_ = false;  // mano_skin_lp.comp: posedirs as (V, 3, P4), the feature in rows of P4
+  bool lp_ = false;  // mano_skin_lp.comp: posedirs_lp_ as (V, 3, P4), the feature in rows of P4
   uint32_t p4_ = 0;  // 9(J−1) rounded up to 4
-  hvk::Slice j_template_, j_shapedirs_, parents_, v_template_, shapedirs_, posedirs_, weights_,
+  hvk::Slice j_template_, j_shapedirs_, parents_, v_template_, shapedirs_, posedirs_, posedirs_lp_, weights_,
       joint_map_, tips_;
 };
 

@@ -49,20 +49,30 @@ TEST_F(SelfCheckTest, EveryFamilyPassesAsTheDeviceComes) {
   const ops::SelfCheck again = ops::run_self_check(h.dev, {});
   std::printf("self-check on %s: %.1f ms, %.1f ms with its pipelines made\n", s.device.c_str(),
               s.ms, again.ms);
-  ASSERT_EQ(s.families.size(), 5u);
+  ASSERT_EQ(s.families.size(), 6u);
   for (const auto& f : s.families) {
     std::printf("  %s\n", ops::describe(f).c_str());
-    EXPECT_EQ(f.tried.size(), 1u) << f.family;
-    EXPECT_TRUE(f.tried[0].pass) << f.family;
-    EXPECT_LT(f.tried[0].error_over_tolerance, 1.0);
+    ASSERT_FALSE(f.tried.empty()) << f.family;
+    // Variants the device cannot run (their shader did not run) are passed over, not failed.
+    for (size_t i = 0; i + 1 < f.tried.size(); ++i) EXPECT_FALSE(f.tried[i].supported) << f.family;
+    EXPECT_TRUE(f.tried.back().supported) << f.family;
+    EXPECT_TRUE(f.tried.back().pass) << f.family;
+    EXPECT_LT(f.tried.back().error_over_tolerance, 1.0);
+    EXPECT_FALSE(f.tried.back().ran.empty()) << f.family;
   }
   const auto& info = vk().info();
   EXPECT_EQ(family(s, "matmul f32").used, cpu() ? "matmul_lanes" : "matmul_tiled");
+  EXPECT_EQ(family(s, "matmul f32").used_shaders, cpu() ? "matmul_lp" : "matmul_tiled");
   EXPECT_EQ(family(s, "matmul f16w").used,
             info.coop_matmul_f16 ? "matmul_coop" : cpu() ? "matmul_lanes_f16w" : "matmul_tiled_f16w");
   EXPECT_EQ(family(s, "attention").used, cpu() ? "attention_rows" : "attention_generic");
   EXPECT_EQ(family(s, "conv").used, cpu() ? "conv_lanes" : "conv_tiled");
-  EXPECT_EQ(family(s, "layernorm").used, cpu() ? "layernorm_rows" : "layernorm");
+  // layernorm_rows needs a subgroup of 8 with arithmetic (SwiftShader's is 4).
+  const bool ln_rows = cpu() && info.subgroup_size >= 8 && info.subgroup_arithmetic;
+  EXPECT_EQ(family(s, "layernorm").used, ln_rows ? "layernorm_rows" : "layernorm");
+  // mano_skin_lp binds MANO's correctives as 79356 RGBA32F texels (SwiftShader allows 65536).
+  const bool mano_lp = cpu() && info.texel_buffers && info.max_texel_elements >= 79356;
+  EXPECT_EQ(family(s, "mano").used, mano_lp ? "mano_skin_lp" : "mano_skin");
   EXPECT_EQ(ops::matmul_family(info, ops::MatmulKernel::Auto, false),
             cpu() ? ops::MatmulKernel::Lanes : ops::MatmulKernel::Tiled);
 }
@@ -161,6 +171,9 @@ TEST_F(SelfCheckTest, ForcedLayerNormMismatchFallsBackAndStillMatches) {
   testing::internal::CaptureStderr();
   const ops::SelfCheck s = ops::run_self_check(h.dev, {"layernorm_rows"});
   const std::string err = testing::internal::GetCapturedStderr();
+  if (!family(s, "layernorm").tried[0].supported)
+    GTEST_SKIP() << "not supported: layernorm_rows on " << vk().info().name << " (ran "
+                 << family(s, "layernorm").tried[0].ran << ")";
   EXPECT_EQ(lines(err), 1u);
   EXPECT_NE(err.find("using layernorm"), std::string::npos) << err;
   EXPECT_EQ(family(s, "layernorm").used, "layernorm");
@@ -177,6 +190,22 @@ TEST_F(SelfCheckTest, ForcedLayerNormMismatchFallsBackAndStillMatches) {
   h.rec.submit();
   const double tol = 2 * std::sqrt(double(cols)) * kU * 4.0 + 8 * kU * max_abs(want);
   EXPECT_LE(max_abs_diff(h.download(sy, want.size()), want), tol);
+}
+
+// The MANO family: a disagreeing lp kernel leaves the generic one to every ManoVk built after.
+TEST_F(SelfCheckTest, ForcedManoMismatchFallsBackToTheGenericKernel) {
+  if (!cpu()) GTEST_SKIP() << "mano has one variant on GPUs (mano_skin)";
+  testing::internal::CaptureStderr();
+  const ops::SelfCheck s = ops::run_self_check(h.dev, {"mano_skin_lp"});
+  const std::string err = testing::internal::GetCapturedStderr();
+  const auto& f = family(s, "mano");
+  if (!f.tried[0].supported)
+    GTEST_SKIP() << "not supported: mano_skin_lp on " << vk().info().name << " (ran " << f.tried[0].ran << ")";
+  EXPECT_EQ(lines(err), 1u) << err;
+  EXPECT_NE(err.find("using mano_skin"), std::string::npos) << err;
+  EXPECT_EQ(f.used, "mano_skin");
+  EXPECT_EQ(f.used_shaders, "mano_gather, mano_pose, mano_skin");
+  EXPECT_FALSE(ops::checked_mano_lp(vk().info(), true));
 }
 
 TEST_F(SelfCheckTest, F16WeightsFallBackToGenericWithOneLine) {

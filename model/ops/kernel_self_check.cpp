@@ -3,7 +3,11 @@
 #include "model/io/array.h"
 #include "model/io/random_weights.h"
 #include "model/ops/detector_ops.h"
+#include "model/mano/mano_model.h"
+#include "model/mano/synthetic_hand.h"
+#include "model/mano_vk.h"
 #include "model/ops/device.h"
+#include "model/ref/mano_ref.h"
 #include "model/ref/conv_ref.h"
 #include "model/ref/ops_ref.h"
 
@@ -32,6 +36,7 @@ struct Choice {
   std::optional<bool> rows;
   std::optional<ConvKernel> conv;
   std::optional<bool> ln_rows;
+  std::optional<bool> mano_lp;
 };
 
 std::mutex g_mu;                              // guards the two maps (held briefly)
@@ -227,23 +232,72 @@ double check_conv(Bench& b, bool corrupt) {
   return w_all;
 }
 
-// A variant: its name and how Auto is pointed at it while it runs.
+// MANO on the synthetic hand of MANO's sizes (778 vertices, 16 joints, 10 shape and 135
+// corrective components: the network's texel counts, so a variant that does not fit the device
+// here does not fit there either) at 20 hands (the lp kernel's blocks of 16 items leave a short
+// last one) in random poses. Tolerance 1e-5 of the largest coordinate for every output, as
+// tests/test_mano_vk.cpp: the float32 kernel against the reference's double accumulation of
+// 135-term corrective and 16-term skinning sums of O(0.1 m) values; a wrong index or weight
+// moves a vertex by millimetres, 100x more.
+double check_mano(Bench& b, bool corrupt) {
+  static const ManoModel m = mano_from_arrays(make_synthetic_hand(7), "mano.", "synthetic hand");
+  const int N = 20;
+  auto R = std::vector<float>(size_t(N) * m.J * 9), betas = uniform_floats(size_t(N) * m.nb, 51, -2.f, 2.f);
+  const auto axes = uniform_floats(size_t(N) * m.J * 3, 52, -0.6f, 0.6f);
+  for (int i = 0; i < N * m.J; ++i) {  // Rodrigues' formula, angles up to ~1 rad
+    const double x = axes[3 * i], y = axes[3 * i + 1], z = axes[3 * i + 2], t = std::sqrt(x * x + y * y + z * z);
+    const double c = std::cos(t), s = std::sin(t), k = t > 0 ? 1 / t : 0, u = x * k, v = y * k, w = z * k;
+    const double r[9] = {c + u * u * (1 - c),     u * v * (1 - c) - w * s, u * w * (1 - c) + v * s,
+                         v * u * (1 - c) + w * s, c + v * v * (1 - c),     v * w * (1 - c) - u * s,
+                         w * u * (1 - c) - v * s, w * v * (1 - c) + u * s, c + w * w * (1 - c)};
+    for (int e = 0; e < 9; ++e) R[size_t(i) * 9 + e] = float(r[e]);
+  }
+  const ref::ManoOutput want = ref::ManoRef(m).forward(R.data(), betas.data(), N);
+  b.arena.reset();
+  hvk::Arena arena(b.d.ctx(), 8ull << 20);  // the model's 2.7 MB (both corrective layouts) and outputs
+  ManoVk mano(m, b.d, arena);
+  const hvk::Slice r = b.put(R), be = b.put(betas);
+  b.d.rec().begin();
+  const ManoVk::Out o = mano.record(b.d.gpu(), arena, r, 0, be, 0, uint32_t(m.nb), N);
+  b.d.rec().submit();
+  double w_all = 0;
+  for (auto [got, ref_v] : {std::pair{o.vertices, &want.vertices}, {o.joints, &want.joints}}) {
+    double mx = 0;
+    for (float x : *ref_v) mx = std::max(mx, double(std::abs(x)));
+    w_all = std::max(w_all, worst(b.get(got, ref_v->size()), *ref_v,
+                                  std::vector<double>(ref_v->size(), 1e-5 * mx), corrupt));
+  }
+  return w_all;
+}
+
+// A variant: its name, how Auto is pointed at it while it runs, and its shaders (one of them
+// must run for the variant to count as supported on the device).
 struct Variant {
   std::string name;
   std::optional<MatmulKernel> mm;
   std::optional<bool> rows;
   std::optional<ConvKernel> conv;
   std::optional<bool> ln_rows;
+  std::optional<bool> mano_lp;
+  std::vector<std::string> shaders;
 };
 
 // A variant pointing one of Auto's choices at `value` (aggregate initialisation would have to
 // spell out every other choice).
 template <class T>
-Variant variant(const char* name, std::optional<T> Variant::*choice, T value) {
+Variant variant(const char* name, std::optional<T> Variant::*choice, T value,
+                std::vector<std::string> shaders) {
   Variant v;
   v.name = name;
   v.*choice = value;
+  v.shaders = std::move(shaders);
   return v;
+}
+
+std::string joined(const std::set<std::string>& s) {
+  std::string out;
+  for (const auto& x : s) out += (out.empty() ? "" : ", ") + x;
+  return out;
 }
 
 std::set<std::string> forced_from_env() {
@@ -273,31 +327,35 @@ SelfCheck run_locked(Device& d, const std::set<std::string>& force_fail) {
   };
   std::vector<Family> fams;
   fams.push_back({"matmul f32",
-                  {cpu ? variant("matmul_lanes", &Variant::mm, MK::Lanes)
-                       : variant("matmul_tiled", &Variant::mm, MK::Tiled),
-                   variant("matmul_generic", &Variant::mm, MK::Generic)},
+                  {cpu ? variant("matmul_lanes", &Variant::mm, MK::Lanes, {"matmul_lp"})
+                       : variant("matmul_tiled", &Variant::mm, MK::Tiled, {"matmul_tiled"}),
+                   variant("matmul_generic", &Variant::mm, MK::Generic, {"matmul"})},
                   [](Bench& b, const Variant&, bool c) { return check_matmul(b, false, false, c); }});
   std::vector<Variant> f16;
-  if (info.coop_matmul_f16) f16.push_back(variant("matmul_coop", &Variant::mm, MK::Coop));
-  f16.push_back(cpu ? variant("matmul_lanes_f16w", &Variant::mm, MK::Lanes)
-                    : variant("matmul_tiled_f16w", &Variant::mm, MK::Tiled));
-  f16.push_back(variant("matmul_generic_f16w", &Variant::mm, MK::Generic));
+  if (info.coop_matmul_f16) f16.push_back(variant("matmul_coop", &Variant::mm, MK::Coop, {"matmul_coop"}));
+  f16.push_back(cpu ? variant("matmul_lanes_f16w", &Variant::mm, MK::Lanes, {"matmul_lp_f16w"})
+                    : variant("matmul_tiled_f16w", &Variant::mm, MK::Tiled, {"matmul_tiled_f16w"}));
+  f16.push_back(variant("matmul_generic_f16w", &Variant::mm, MK::Generic, {"matmul_f16w"}));
   fams.push_back({"matmul f16w", f16, [](Bench& b, const Variant& v, bool c) {
                     return check_matmul(b, true, v.mm == MK::Coop, c);
                   }});
   std::vector<Variant> at;
-  if (cpu) at.push_back(variant("attention_rows", &Variant::rows, true));
-  at.push_back(variant("attention_generic", &Variant::rows, false));
+  if (cpu) at.push_back(variant("attention_rows", &Variant::rows, true, {"attention_rows"}));
+  at.push_back(variant("attention_generic", &Variant::rows, false, {"attention"}));
   fams.push_back({"attention", at, [](Bench& b, const Variant&, bool c) { return check_attention(b, c); }});
   std::vector<Variant> ln;
-  if (cpu) ln.push_back(variant("layernorm_rows", &Variant::ln_rows, true));
-  ln.push_back(variant("layernorm", &Variant::ln_rows, false));
+  if (cpu) ln.push_back(variant("layernorm_rows", &Variant::ln_rows, true, {"layernorm_rows"}));
+  ln.push_back(variant("layernorm", &Variant::ln_rows, false, {"layernorm"}));
   fams.push_back({"layernorm", ln, [](Bench& b, const Variant&, bool c) { return check_layernorm(b, c); }});
   // The detector's: each of the two shapes serves the other device kind too, only slower.
-  const Variant lanes = variant("conv_lanes", &Variant::conv, ConvKernel::Lanes),
-                tiled = variant("conv_tiled", &Variant::conv, ConvKernel::Tiled);
+  const Variant lanes = variant("conv_lanes", &Variant::conv, ConvKernel::Lanes, {"conv2d_lp", "conv2d_lp_v4"}),
+                tiled = variant("conv_tiled", &Variant::conv, ConvKernel::Tiled, {"conv2d_tiled"});
   fams.push_back({"conv", cpu ? std::vector<Variant>{lanes, tiled} : std::vector<Variant>{tiled, lanes},
                   [](Bench& b, const Variant&, bool c) { return check_conv(b, c); }});
+  std::vector<Variant> mano;
+  if (cpu) mano.push_back(variant("mano_skin_lp", &Variant::mano_lp, true, {"mano_skin_lp"}));
+  mano.push_back(variant("mano_skin", &Variant::mano_lp, false, {"mano_skin"}));
+  fams.push_back({"mano", mano, [](Bench& b, const Variant&, bool c) { return check_mano(b, c); }});
 
   Bench bench(d);
   Choice choice;
@@ -313,22 +371,31 @@ SelfCheck run_locked(Device& d, const std::set<std::string>& force_fail) {
       if (v.rows) trial.rows = v.rows;
       if (v.conv) trial.conv = v.conv;
       if (v.ln_rows) trial.ln_rows = v.ln_rows;
+      if (v.mano_lp) trial.mano_lp = v.mano_lp;
       set_choice(info, trial);
       VariantCheck vc;
       vc.variant = v.name;
+      d.rec().clear_shaders_run();
       vc.error_over_tolerance = f.run(bench, v, force_fail.count(v.name) > 0);
-      vc.pass = vc.error_over_tolerance <= 1.0;
+      const auto& ran = d.rec().shaders_run();
+      vc.ran = joined(ran);
+      vc.supported = std::any_of(v.shaders.begin(), v.shaders.end(),
+                                 [&](const std::string& sh) { return ran.count(sh) > 0; });
+      vc.pass = vc.supported && vc.error_over_tolerance <= 1.0;
       fc.tried.push_back(vc);
       if (vc.pass) {
         choice = trial;
         fc.used = v.name;
+        fc.used_shaders = vc.ran;
         break;
       }
     }
     set_choice(info, choice);
     std::string bad;
     for (const auto& t : fc.tried)
-      if (!t.pass) {
+      if (!t.supported) {
+        bad += (bad.empty() ? "" : ", ") + t.variant + " not supported (ran " + t.ran + ")";
+      } else if (!t.pass) {
         char e[64];
         std::snprintf(e, sizeof e, " fails (worst error %.3g x tolerance)", t.error_over_tolerance);
         bad += (bad.empty() ? "" : ", ") + t.variant + e;
@@ -396,13 +463,21 @@ ConvKernel checked_conv(const hvk::DeviceInfo& d, ConvKernel preferred) {
   return c.conv ? *c.conv : preferred;
 }
 
+bool checked_mano_lp(const hvk::DeviceInfo& d, bool preferred) {
+  const Choice c = choice_of(d);
+  return c.mano_lp ? *c.mano_lp : preferred;
+}
+
 std::string describe(const FamilyCheck& f) {
-  std::string s = f.family + ": uses " + (f.used.empty() ? "none" : f.used) + " |";
+  std::string s = f.family + ": uses " + (f.used.empty() ? "none" : f.used + " (ran " + f.used_shaders + ")") + " |";
   for (size_t i = 0; i < f.tried.size(); ++i) {
     char b[128];
-    std::snprintf(b, sizeof b, "%s %s %s (worst error %.2g x tolerance)", i ? "," : "",
-                  f.tried[i].variant.c_str(), f.tried[i].pass ? "pass" : "FAIL",
-                  f.tried[i].error_over_tolerance);
+    const VariantCheck& t = f.tried[i];
+    if (!t.supported)
+      std::snprintf(b, sizeof b, "%s %s not supported (ran %s)", i ? "," : "", t.variant.c_str(), t.ran.c_str());
+    else
+      std::snprintf(b, sizeof b, "%s %s %s (worst error %.2g x tolerance)", i ? "," : "", t.variant.c_str(),
+                    t.pass ? "pass" : "FAIL", t.error_over_tolerance);
     s += b;
   }
   return s;

@@ -15,6 +15,11 @@
 //   layernorm:    rows (CPU devices), then layernorm (the generic one)
 //   conv:         lanes (CPU devices) or tiled (GPUs), then the other (the detector's conv2d
 //                 and depthwise)
+//   mano:         mano_skin_lp (CPU devices), then mano_skin (the generic one); on the
+//                 synthetic hand of MANO's sizes (model/mano/synthetic_hand.h)
+// A variant whose shader did not run on the check's problem (the op's own fallback took over:
+// a texel buffer past maxTexelBufferElements, a subgroup too small, no cooperative matrix) is
+// reported "not supported" with the shaders that did run, and the next one is checked.
 // HAPTIC_SELF_CHECK_FORCE_FAIL=<variant>[,<variant>...] (e.g. matmul_lanes) corrupts those
 // variants' results before the comparison, to test the fallback.
 // Cost, measured on lavapipe (2-core EPYC, load ~10): 16 ms of dispatches once the pipelines
@@ -34,15 +39,23 @@ class Device;
 
 struct VariantCheck {
   std::string variant;      // "matmul_lanes", "matmul_coop_f16w", "attention_rows", ...
-  bool pass = false;
+  std::string ran;          // the shaders the check dispatched, e.g. "matmul_lp"
+  bool supported = true;    // the variant's own shader was among them
+  bool pass = false;        // supported and within tolerance
   double error_over_tolerance = 0;  // worst output's |error| / its tolerance
 };
 
 struct FamilyCheck {
-  std::string family;               // "matmul f32", "matmul f16w", "attention", "layernorm", "conv"
+  std::string family;               // "matmul f32", ..., "conv", "mano"
   std::string used;                 // the variant Auto uses on the device
+  std::string used_shaders;         // what that variant's check dispatched
   std::vector<VariantCheck> tried;  // best first, until one passed
-  bool fell_back() const { return tried.size() > 1; }
+  // A supported variant disagreed with the CPU reference.
+  bool fell_back() const {
+    for (const auto& t : tried)
+      if (t.supported && !t.pass) return true;
+    return false;
+  }
 };
 
 struct SelfCheck {
@@ -68,8 +81,10 @@ MatmulKernel checked_matmul(const hvk::DeviceInfo& d, bool w_f16, MatmulKernel p
 bool checked_attention_rows(const hvk::DeviceInfo& d, bool preferred);
 bool checked_layernorm_rows(const hvk::DeviceInfo& d, bool preferred);
 ConvKernel checked_conv(const hvk::DeviceInfo& d, ConvKernel preferred);
+bool checked_mano_lp(const hvk::DeviceInfo& d, bool preferred);
 
-// "matmul f32: matmul_lanes (pass, error 0.02 of tolerance)"
+// "mano: uses mano_skin (ran mano_gather, mano_pose, mano_skin) | mano_skin_lp not supported
+// (ran ...), mano_skin pass (worst error 0.02 x tolerance)"
 std::string describe(const FamilyCheck& f);
 
 }  // namespace haptic::ops
