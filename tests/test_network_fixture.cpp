@@ -147,12 +147,23 @@ void compare_outputs(const ArrayMap& io, const std::string& prefix, const NetOut
   compare(io, prefix + "full_cam_t", o.full_cam_t);
 }
 
+// One network per backend per process, with the checkpoint's hand model. They are released by
+// a global test environment's TearDown, before main returns: a function-local static would be
+// destroyed during exit, after the Vulkan driver's own static teardown (SwiftShader then
+// crashes in vkDestroyDevice).
+std::map<Backend, std::unique_ptr<Network>> g_nets;
+
+class ReleaseNetworks : public testing::Environment {
+ public:
+  void TearDown() override { g_nets.clear(); }
+};
+[[maybe_unused]] testing::Environment* const g_release_networks =
+    testing::AddGlobalTestEnvironment(new ReleaseNetworks);
+
 class NetworkFixture : public testing::TestWithParam<Backend> {
  protected:
-  // One network per backend per process, with the checkpoint's hand model.
   Network& net() {
-    static std::map<Backend, std::unique_ptr<Network>> nets;
-    auto& n = nets[GetParam()];
+    auto& n = g_nets[GetParam()];
     if (!n) {
       NetworkOptions o;
       o.backend = GetParam();
