@@ -142,6 +142,11 @@ TEST_P(ConvVk, MatchesReference) {
   else
     ops::conv2d(h.gpu, {xd, xs, wd, yd, ys, win, ep, c.kernel});
   h.rec.submit();
+  // A conv kernel asked for by name: its own shader, not the op's fallback (depthwise has one
+  // shader, shaped per kernel).
+  if (!c.depthwise && c.kernel == ops::ConvKernel::Tiled) HAPTIC_SKIP_UNLESS_RAN(h.rec, "conv2d_tiled");
+  if (!c.depthwise && c.kernel == ops::ConvKernel::Lanes)
+    HAPTIC_SKIP_UNLESS_RAN(h.rec, xs.c % 4 == 0 ? "conv2d_lp_v4" : "conv2d_lp");
   const auto got = h.download(yd, ys.size());
 
   const double K = c.depthwise ? c.k * c.k : double(c.k) * c.k * xs.c;

@@ -15,23 +15,33 @@
 
 #include <cstdio>
 #include <random>
+#include <set>
+#include <string>
+#include <tuple>
 
 namespace haptic::test {
 namespace {
+
+// The lp kernel only where its texels fit the device.
+constexpr const char* kLpNotSupported =
+    "not supported: mano_skin_lp (its texel buffers exceed this device's maxTexelBufferElements or "
+    "alignment; the generic kernel has its own test); ran ";
 
 struct Gpu {
   ops::Device dev{vk()};
   hvk::Arena weights{vk()}, acts{vk()};
 };
 
+// `ran`: the shaders the recorder dispatched (the lp kernel asked for may not fit the device).
 ref::ManoOutput run_vk(const ManoModel& m, const std::vector<float>& R, const std::vector<float>& betas,
-                       int N) {
+                       int N, std::set<std::string>* ran = nullptr) {
   Gpu g;
   ManoVk mano(m, g.dev, g.weights);
   hvk::Slice r = g.dev.upload(R), b = g.dev.upload(betas);
   g.dev.rec().begin();
   auto o = mano.record(g.dev.gpu(), g.acts, r, 0, b, 0, uint32_t(m.nb), N);
   g.dev.rec().submit();
+  if (ran) *ran = g.dev.rec().shaders_run();
   ref::ManoOutput out;
   out.N = N;
   out.vertices = g.dev.download(o.vertices, size_t(N) * m.V * 3);
@@ -40,17 +50,23 @@ ref::ManoOutput run_vk(const ManoModel& m, const std::vector<float>& R, const st
   return out;
 }
 
-TEST(ManoVk, MatchesFixture) {
+// Both skinning kernels on every device, one test each: mano_skin.comp (generic) and
+// mano_skin_lp.comp (lp; "not supported" where its texels do not fit the device).
+class ManoVk : public testing::TestWithParam<const char*> {};
+
+TEST_P(ManoVk, MatchesFixture) {
+  const char* kernel = GetParam();
   HAPTIC_REQUIRE_FIXTURE(model_path, "mano_synth.npz");
   HAPTIC_REQUIRE_FIXTURE(io_path, "mano_io.npz");
   const ManoModel m = load_mano(model_path);
   const ArrayMap io = read_npz(io_path);
   const Array& pose = require(io, "full_pose", "mano_io.npz");
   const int N = int(pose.dim(0));
-  for (const char* kernel : {"generic", "lp"}) {
-    SCOPED_TRACE(kernel);
+  std::set<std::string> ran;
+  {
     EnvGuard env("HAPTIC_MANO_KERNEL", kernel);
-    const auto got = run_vk(m, pose.to_f32(), require(io, "betas", "mano_io.npz").to_f32(), N);
+    const auto got = run_vk(m, pose.to_f32(), require(io, "betas", "mano_io.npz").to_f32(), N, &ran);
+    if (std::string(kernel) == "lp" && !ran.count("mano_skin_lp")) GTEST_SKIP() << kLpNotSupported << joined(ran);
     for (auto [key, values] : {std::pair{"vertices", &got.vertices}, {"joints", &got.joints},
                                {"joints16", &got.joints16}}) {
       const auto want = require(io, std::string(key) + "__f64", "mano_io.npz").to_f64();
@@ -68,10 +84,13 @@ TEST(ManoVk, MatchesFixture) {
   }
 }
 
-class ManoVkBatch : public testing::TestWithParam<int> {};
+INSTANTIATE_TEST_SUITE_P(Kernels, ManoVk, testing::Values("generic", "lp"),
+                         [](const auto& i) { return std::string(i.param); });
+
+class ManoVkBatch : public testing::TestWithParam<std::tuple<int, const char*>> {};
 
 TEST_P(ManoVkBatch, MatchesCpuPath) {
-  const int N = GetParam();
+  const auto [N, kernel] = GetParam();
   const uint64_t seed = 900 + N;
   SCOPED_TRACE("seed " + std::to_string(seed));
   const ManoModel m = mano_from_arrays(make_synthetic_hand(7), "mano.", "synthetic hand");
@@ -88,10 +107,11 @@ TEST_P(ManoVkBatch, MatchesCpuPath) {
   // Both skinning kernels on every device (mano_skin.comp, and mano_skin_lp.comp of CPU
   // devices with its blocks of 16 items and 8 vertices: 7, 13 and 20 leave a short last item
   // block, and the synthetic hand's 778 vertices a short last vertex block).
-  for (const char* kernel : {"generic", "lp"}) {
-    SCOPED_TRACE(kernel);
+  std::set<std::string> ran;
+  {
     EnvGuard env("HAPTIC_MANO_KERNEL", kernel);
-    const auto got = run_vk(m, R, betas, N);
+    const auto got = run_vk(m, R, betas, N, &ran);
+    if (std::string(kernel) == "lp" && !ran.count("mano_skin_lp")) GTEST_SKIP() << kLpNotSupported << joined(ran);
     const double tol = 1e-5 * max_abs(want.vertices);
     const double ev = max_abs_diff(got.vertices, want.vertices);
     const double ej = max_abs_diff(got.joints, want.joints);
@@ -101,7 +121,11 @@ TEST_P(ManoVkBatch, MatchesCpuPath) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Batches, ManoVkBatch, testing::Values(1, 7, 13, 20, 64));
+INSTANTIATE_TEST_SUITE_P(Batches, ManoVkBatch,
+                         testing::Combine(testing::Values(1, 7, 13, 20, 64), testing::Values("generic", "lp")),
+                         [](const auto& i) {
+                           return "N" + std::to_string(std::get<0>(i.param)) + "_" + std::get<1>(i.param);
+                         });
 
 }  // namespace
 }  // namespace haptic::test

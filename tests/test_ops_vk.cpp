@@ -13,7 +13,9 @@
 
 #include <cmath>
 #include <cstdio>
+#include <set>
 #include <string>
+#include <tuple>
 
 namespace haptic::test {
 namespace {
@@ -37,8 +39,18 @@ std::string name(const MatmulCase& c) {
 
 class MatmulVk : public testing::TestWithParam<MatmulCase> {};
 
+// The shader a forced kernel records when the device and the shape allow it.
+std::string matmul_shader(ops::MatmulKernel k, bool f16) {
+  using K = ops::MatmulKernel;
+  const std::string w = f16 ? "_f16w" : "";
+  return k == K::Coop ? "matmul_coop" : k == K::Lanes ? "matmul_lp" + w : k == K::Tiled ? "matmul_tiled" + w
+                                                                                          : (f16 ? "matmul_f16w" : "matmul");
+}
+
 TEST_P(MatmulVk, MatchesReference) {
   const MatmulCase c = GetParam();
+  if (c.kernel == ops::MatmulKernel::Coop && !vk().info().coop_matmul_f16)  // known before running it
+    GTEST_SKIP() << "not supported: matmul_coop on " << vk().info().name << " (no usable cooperative matrix)";
   const uint64_t seed = 1000u + c.M * 7919u + c.N * 104729u + c.K;
   SCOPED_TRACE("seed " + std::to_string(seed) + " case " + name(c));
   auto X = random_floats(size_t(c.M) * c.K, seed);
@@ -86,6 +98,8 @@ TEST_P(MatmulVk, MatchesReference) {
   h.rec.begin();
   ops::linear(h.gpu, l);
   h.rec.submit();
+  // A kernel asked for by name: its own shader, not the op's fallback (Auto's cases check those).
+  if (c.kernel != ops::MatmulKernel::Auto) HAPTIC_SKIP_UNLESS_RAN(h.rec, matmul_shader(c.kernel, c.f16));
   auto got = h.download(l.y, ref.size());
   // The matrix-unit kernel rounds X to fp16 (relative 2^-11) on the way in: at most
   // 2^-11·Σ|x·w| more per output.
@@ -131,13 +145,15 @@ INSTANTIATE_TEST_SUITE_P(
     [](const auto& info) { return name(info.param); });
 
 // Every kernel forced on whatever device runs the tests, so each is checked on lavapipe too:
-// the lanes kernel's vec4 path (K % 4 == 0) and its fallback (K odd, or X offset / stride not
-// a multiple of 4), register blocks partly outside M and N, the thin-row blocks (M <= 8),
-// fp16 weights with odd K·N; the tiled kernel's slab edges in M, N and K.
+// the lanes kernel's vec4 path (K % 4 == 0), register blocks partly outside M and N, the
+// thin-row blocks (M <= 8), fp16 weights with odd K·N; the tiled kernel's slab edges in M, N
+// and K. A case whose kernel the device or the shape rules out (no matrix units; the lanes
+// kernel at K odd, or X offset / stride not a multiple of 4) skips as "not supported": the
+// fallback it would run is checked by the Auto cases above.
 constexpr auto kGeneric = ops::MatmulKernel::Generic;
 constexpr auto kLanes = ops::MatmulKernel::Lanes;
 constexpr auto kTiled = ops::MatmulKernel::Tiled;
-constexpr auto kCoop = ops::MatmulKernel::Coop;  // the tiled kernel where the device lacks matrix units
+constexpr auto kCoop = ops::MatmulKernel::Coop;  // skipped where the device lacks matrix units
 INSTANTIATE_TEST_SUITE_P(
     Kernels, MatmulVk,
     testing::Values(MatmulCase{192, 1280, 1280, true, false, true, false, kLanes},
@@ -191,10 +207,14 @@ struct AttnCase {
   int batch, heads, Lq, Lk, dh;
 };
 
-class AttentionVk : public testing::TestWithParam<AttnCase> {};
+// Both kernels on every device, one test each: a workgroup per query row (kernels/attention.comp,
+// "generic") and the query blocks of CPU devices (attention_rows.comp, "rows", where dh and the
+// strides allow vec4s; "not supported" elsewhere).
+class AttentionVk : public testing::TestWithParam<std::tuple<AttnCase, const char*>> {};
 
 TEST_P(AttentionVk, MatchesReference) {
-  const AttnCase c = GetParam();
+  const AttnCase c = std::get<0>(GetParam());
+  const char* const kernel = std::get<1>(GetParam());
   const uint64_t seed = 77 + c.batch * 13 + c.heads * 101 + c.Lq * 1009 + c.Lk * 7 + c.dh;
   SCOPED_TRACE("seed " + std::to_string(seed));
   const int inner = c.heads * c.dh;
@@ -207,10 +227,9 @@ TEST_P(AttentionVk, MatchesReference) {
   ref::attention(q.data(), ld, kv.data() + inner, ld, kv.data() + 2 * inner, ld, ref.data(), inner,
                  c.batch, c.heads, c.Lq, c.Lk, c.dh, scale);
 
-  // Both kernels on every device: a workgroup per query row (kernels/attention.comp) and the
-  // query blocks of CPU devices (attention_rows.comp, where dh and the strides allow vec4s).
-  auto run = [&](const char* kernel) {
-    EnvGuard env("HAPTIC_ATTENTION_KERNEL", kernel);
+  std::set<std::string> ran;
+  auto run = [&](const char* k) {
+    EnvGuard env("HAPTIC_ATTENTION_KERNEL", k);
     VkHarness h;
     ops::Attention a;
     a.q = h.upload(q); a.ldq = ld;
@@ -221,6 +240,7 @@ TEST_P(AttentionVk, MatchesReference) {
     h.rec.begin();
     ops::attention(h.gpu, a);
     h.rec.submit();
+    ran = h.rec.shaders_run();
     return h.download(a.o, ref.size());
   };
   // Outputs are convex combinations of V (|v| ≤ 2); logits of |q·k·scale| ≤ 4·√dh carry the
@@ -249,36 +269,44 @@ TEST_P(AttentionVk, MatchesReference) {
         }
       }
   EXPECT_LE(max_abs_diff(ref, naive), 1e-5) << "the CPU reference disagrees with a naive evaluation";
-  for (const char* kernel : {"generic", "rows"}) {
-    SCOPED_TRACE(kernel);
-    double err = max_abs_diff(run(kernel), ref);
-    std::printf("attention b%d h%d q%d k%d d%d %s: max error %.3g (tolerance %.3g)\n", c.batch,
-                c.heads, c.Lq, c.Lk, c.dh, kernel, err, tol);
-    EXPECT_LE(err, tol);
-  }
+  const std::vector<float> got = run(kernel);
+  if (!ran.count(std::string(kernel) == "rows" ? "attention_rows" : "attention"))
+    GTEST_SKIP() << "not supported: attention " << kernel << " at this shape on " << vk().info().name
+                 << " (ran " << joined(ran) << ")";
+  double err = max_abs_diff(got, ref);
+  std::printf("attention b%d h%d q%d k%d d%d %s: max error %.3g (tolerance %.3g)\n", c.batch,
+              c.heads, c.Lq, c.Lk, c.dh, kernel, err, tol);
+  EXPECT_LE(err, tol);
 }
 
 INSTANTIATE_TEST_SUITE_P(
     Shapes, AttentionVk,
-    testing::Values(AttnCase{2, 16, 192, 192, 80},  // ViT-H (2 images)
-                    AttnCase{8, 8, 1, 192, 64},     // decoder cross-attention
-                    AttnCase{1, 8, 8, 8, 64},       // cross-view over 8 frames
-                    AttnCase{3, 3, 5, 7, 10}, AttnCase{1, 1, 1, 1, 1}, AttnCase{2, 5, 33, 129, 17},
-                    AttnCase{1, 2, 3, 300, 128}, AttnCase{1, 1, 1, 400, 256},
-                    AttnCase{1, 1, 2, 1000, 32},
-                    // Query blocks of attention_rows.comp with a short last block: 16 rows
-                    // (Lq ≥ 64) and 4 rows per invocation.
-                    AttnCase{1, 3, 70, 50, 12}, AttnCase{2, 2, 5, 37, 8}),
+    testing::Combine(
+        testing::Values(AttnCase{2, 16, 192, 192, 80},  // ViT-H (2 images)
+                        AttnCase{8, 8, 1, 192, 64},     // decoder cross-attention
+                        AttnCase{1, 8, 8, 8, 64},       // cross-view over 8 frames
+                        AttnCase{3, 3, 5, 7, 10}, AttnCase{1, 1, 1, 1, 1}, AttnCase{2, 5, 33, 129, 17},
+                        AttnCase{1, 2, 3, 300, 128}, AttnCase{1, 1, 1, 400, 256},
+                        AttnCase{1, 1, 2, 1000, 32},
+                        // Query blocks of attention_rows.comp with a short last block: 16 rows
+                        // (Lq ≥ 64) and 4 rows per invocation.
+                        AttnCase{1, 3, 70, 50, 12}, AttnCase{2, 2, 5, 37, 8}),
+        testing::Values("generic", "rows")),
     [](const auto& info) {
-      const auto& c = info.param;
+      const auto& c = std::get<0>(info.param);
       return "b" + std::to_string(c.batch) + "h" + std::to_string(c.heads) + "q" +
-             std::to_string(c.Lq) + "k" + std::to_string(c.Lk) + "d" + std::to_string(c.dh);
+             std::to_string(c.Lq) + "k" + std::to_string(c.Lk) + "d" + std::to_string(c.dh) + "_" +
+             std::get<1>(info.param);
     });
 
-class LayerNormVk : public testing::TestWithParam<std::pair<int, int>> {};
+// Both kernels on every device, one test each: the workgroup tree (kernels/layernorm.comp,
+// "generic") and the subgroup rows of CPU devices (layernorm_rows.comp, "rows", where the shape
+// and the subgroup allow; "not supported" elsewhere).
+class LayerNormVk : public testing::TestWithParam<std::tuple<std::pair<int, int>, const char*>> {};
 
 TEST_P(LayerNormVk, MatchesReference) {
-  auto [rows, cols] = GetParam();
+  const auto [shape, kernel] = GetParam();
+  const auto [rows, cols] = shape;
   const uint64_t seed = 5 + rows * 31 + cols;
   SCOPED_TRACE("seed " + std::to_string(seed));
   auto x = random_floats(size_t(rows) * cols, seed, -3.f, 5.f);  // an offset mean on purpose
@@ -287,16 +315,18 @@ TEST_P(LayerNormVk, MatchesReference) {
   std::vector<float> ref(x.size());
   const float eps = 1e-6f;
   ref::layernorm(x.data(), g.data(), b.data(), ref.data(), rows, cols, eps);
-  // Both kernels on every device: the workgroup tree (kernels/layernorm.comp) and the
-  // subgroup rows of CPU devices (layernorm_rows.comp, where the shape allows vec4s).
-  for (const char* kernel : {"generic", "rows"}) {
-    SCOPED_TRACE(kernel);
+  std::set<std::string> ran;
+  {
     EnvGuard env("HAPTIC_LAYERNORM_KERNEL", kernel);
     VkHarness h;
     auto sx = h.upload(x), sg = h.upload(g), sb = h.upload(b), sy = h.zeros(x.size());
     h.rec.begin();
     ops::layernorm(h.gpu, sx, sg, sb, sy, rows, cols, eps);
     h.rec.submit();
+    ran = h.rec.shaders_run();
+    if (!ran.count(std::string(kernel) == "rows" ? "layernorm_rows" : "layernorm"))
+      GTEST_SKIP() << "not supported: layernorm " << kernel << " at " << rows << "x" << cols << " on "
+                   << vk().info().name << " (ran " << joined(ran) << ")";
     auto got = h.download(sy, x.size());
     // Normalised values are O(3); mean and variance are sums of `cols` terms: √cols·u relative.
     // (Measured ≤ 5e-7; an unbiased variance, the classic slip, moves 3×5000 by 1.7e-4.)
@@ -308,13 +338,15 @@ TEST_P(LayerNormVk, MatchesReference) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Shapes, LayerNormVk,
-                         testing::Values(std::pair{192, 1280}, std::pair{8, 1024},
-                                         std::pair{1, 1}, std::pair{7, 33}, std::pair{129, 257},
-                                         std::pair{17, 36}, std::pair{20, 2048},
-                                         std::pair{3, 5000}),
+                         testing::Combine(testing::Values(std::pair{192, 1280}, std::pair{8, 1024},
+                                                          std::pair{1, 1}, std::pair{7, 33}, std::pair{129, 257},
+                                                          std::pair{17, 36}, std::pair{20, 2048},
+                                                          std::pair{3, 5000}),
+                                          testing::Values("generic", "rows")),
                          [](const auto& info) {
-                           return std::to_string(info.param.first) + "x" +
-                                  std::to_string(info.param.second);
+                           const auto rc = std::get<0>(info.param);
+                           return std::to_string(rc.first) + "x" + std::to_string(rc.second) + "_" +
+                                  std::get<1>(info.param);
                          });
 
 TEST(ElementwiseVk, AddAddRowScale) {

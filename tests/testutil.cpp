@@ -1,5 +1,6 @@
 #include "tests/testutil.h"
 
+#include "model/io/detector_models.h"
 #include "model/io/random_weights.h"
 
 #include <algorithm>
@@ -15,6 +16,22 @@ namespace haptic::test {
 hvk::Context& vk() {
   static std::unique_ptr<hvk::Context> ctx = std::make_unique<hvk::Context>();
   return *ctx;
+}
+
+std::string detector_model_file(const std::string& file) {
+  std::filesystem::path p;
+  try {
+    p = std::filesystem::path(detector_models_dir()) / file;
+  } catch (const InputError&) {  // neither HAPTIC_MODELS nor a home folder
+    return "";
+  }
+  return std::filesystem::is_regular_file(p) ? p.string() : "";
+}
+
+std::string joined(const std::set<std::string>& names) {
+  std::string s;
+  for (const auto& n : names) s += (s.empty() ? "" : ", ") + n;
+  return s;
 }
 
 std::string fixture(const std::string& name) {

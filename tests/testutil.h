@@ -12,6 +12,7 @@
 #include <functional>
 #include <optional>
 #include <random>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -53,6 +54,33 @@ struct TempDir {
   ~TempDir();
   std::string operator/(const std::string& name) const { return (p / name).string(); }
 };
+
+// The path of MediaPipe model `file` (e.g. "palm_detection_full.tflite") in the folder the
+// program itself uses (haptic::detector_models_dir(): $HAPTIC_MODELS, else the user cache that
+// tools/setup.sh fills), or "" when it is not there.
+std::string detector_model_file(const std::string& file);
+
+// Skips a test that needs detector model `file` where it is not installed, and fails it
+// under CI=true (CI installs them, so a missing one is a broken set-up, not a skip).
+#define HAPTIC_REQUIRE_DETECTOR_MODEL(var, file)                                               \
+  const std::string var = ::haptic::test::detector_model_file(file);                           \
+  if (var.empty()) {                                                                           \
+    const char* ci_ = std::getenv("CI");                                                       \
+    if (ci_ && std::string(ci_) == "true")                                                     \
+      GTEST_FAIL() << file << " is not in the detector models folder (tools/fetch_models.sh)"; \
+    GTEST_SKIP() << file << " is not in the detector models folder (tools/fetch_models.sh)";   \
+  }
+
+// Skips the running test with "not supported: ..." unless `shader` was among the shaders the
+// recorder dispatched (hvk::Recorder::shaders_run()): a test that asks for a variant the device
+// lacks must not pass on the op's fallback.
+#define HAPTIC_SKIP_UNLESS_RAN(rec, shader)                                                    \
+  do {                                                                                         \
+    if (!(rec).shaders_run().count(shader))                                                    \
+      GTEST_SKIP() << "not supported: " << (shader) << " did not run on " << ::haptic::test::vk().info().name \
+                   << " (ran " << ::haptic::test::joined((rec).shaders_run()) << ")";            \
+  } while (0)
+std::string joined(const std::set<std::string>& names);
 
 double max_abs(const std::vector<float>& a);
 double max_abs_diff(const std::vector<float>& a, const std::vector<float>& b);
