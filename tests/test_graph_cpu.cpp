@@ -251,18 +251,6 @@ TEST(GraphCpu, BatchIsPerImage) {
   }
 }
 
-// The MediaPipe models where they are installed (tools/fetch_models.sh): HAPTIC_MODELS, the
-// user cache, or the machine's shared copy; "" when absent.
-std::string model_file(const std::string& name) {
-  std::vector<std::filesystem::path> dirs;
-  if (const char* e = std::getenv("HAPTIC_MODELS")) dirs.emplace_back(e);
-  if (const char* h = std::getenv("HOME")) dirs.push_back(std::filesystem::path(h) / ".cache/haptic-vk/models");
-  dirs.emplace_back("/work/models");
-  for (const auto& d : dirs)
-    if (std::filesystem::is_regular_file(d / (name + ".tflite"))) return (d / (name + ".tflite")).string();
-  return "";
-}
-
 struct RealModel {
   const char* name;
   double mmacs;  // multiply-adds (millions) as DETECTOR.md §2 measured them from the file
@@ -272,8 +260,7 @@ class RealModels : public ::testing::TestWithParam<RealModel> {};
 
 TEST_P(RealModels, PlanShapesAndFastMatchesPlain) {
   const RealModel rm = GetParam();
-  const std::string path = model_file(rm.name);
-  if (path.empty()) GTEST_SKIP() << rm.name << ".tflite not installed (tools/fetch_models.sh)";
+  HAPTIC_REQUIRE_DETECTOR_MODEL(path, std::string(rm.name) + ".tflite");
   const tflite::Model m = tflite::read_tflite(path);
   const auto p = detector::plan_graph(m, 2);
   // Shape inference reproduces the study's count of the graph's work (to its 0.1 M rounding).

@@ -245,21 +245,10 @@ TEST(GraphVk, PalmShapedGraphMatchesCpu) {
   compare(m, 1, 700, ops::ConvKernel::Auto, true);
 }
 
-std::string model_path(const std::string& file) {
-  const char* env = std::getenv("HAPTIC_MODELS");
-  return (std::filesystem::path(env && *env ? env : "/work/models") / file).string();
-}
-
 class RealModelVk : public testing::TestWithParam<const char*> {};
 
 TEST_P(RealModelVk, MatchesCpu) {
-  const std::string path = model_path(GetParam());
-  if (!std::filesystem::exists(path)) {
-    const char* ci = std::getenv("CI");
-    if (ci && std::string(ci) == "true")
-      FAIL() << path << " is missing (tools/fetch_models.sh fetches the models)";
-    GTEST_SKIP() << path << " is missing (tools/fetch_models.sh fetches the models)";
-  }
+  HAPTIC_REQUIRE_DETECTOR_MODEL(path, GetParam());
   const tflite::Model m = tflite::read_tflite(path);
   compare(m, 1, 42, ops::ConvKernel::Auto, true);
   compare(m, 2, 43, ops::ConvKernel::Auto);
