@@ -25,6 +25,11 @@
 // Cost, measured on lavapipe (2-core EPYC, load ~10): 16 ms of dispatches once the pipelines
 // exist; creating them 1.5-2 s, most of which the network would spend anyway (the problems use
 // the ViT's specialisations: bias-only matmul blocks, 80-dimension heads, 1280 columns).
+// With the MANO family (same machine under load ~5, four builds beside it): 123 ms of checks
+// once the pipelines exist; a cold start (no Mesa shader cache, no pipeline cache file) took
+// 49 s, most of it LLVM compiling mano_skin_lp's 16×8 register blocks, which a run with MANO
+// compiles anyway and both caches keep for the next start. SwiftShader: 2.4 s for a cold
+// check and a warm one together.
 #include "engine/context.h"
 #include "model/ops/detector_ops.h"
 #include "model/ops/ops.h"
