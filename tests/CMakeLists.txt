@@ -21,6 +21,60 @@ target_include_directories(haptic_testmain PUBLIC "${CMAKE_SOURCE_DIR}")
 
 file(GLOB HAPTIC_TESTS CONFIGURE_DEPENDS test_*.cpp)
 list(REMOVE_ITEM HAPTIC_TESTS "${CMAKE_CURRENT_SOURCE_DIR}/test_main.cpp")
+# The device matrix (issue 23): every Vulkan test runs on the loader's default device (lavapipe on
+# CI machines; a GPU where there is one) with labels "vulkan;lavapipe", and again on SwiftShader
+# (another conformant CPU Vulkan, with the spec's minimum texel count and a subgroup of 4) with
+# the suffix "_swiftshader" and labels "vulkan;swiftshader". The Vulkan programs and Python tests:
+set(HAPTIC_VULKAN_GTESTS test_batch test_conv_vk test_engine test_engine_faults test_graph_vk
+    test_kernel_self_check test_mano_vk test_network_fixture test_network_vk test_ops_vk test_run_ux)
+set(HAPTIC_VULKAN_PYTESTS test_batch_camera_cli test_batch_cli test_bench_peak test_camera_motion_cli
+    test_demo_backends test_detect_cli test_detector_models_vk test_determinism test_faults
+    test_mano_torch_ref test_python_module test_run_cli test_run_detect_cli test_world_cli)
+# SwiftShader runs a subset, so the suite does not double: every kernel (the op, detector-op,
+# MANO, engine and self-check programs), the network against the official fixtures, and the
+# end-to-end demo against the CPU path (test_demo_backends). Not there: the detector graphs
+# (test_graph_vk: its real MediaPipe models take minutes each on a CPU device; their ops are
+# test_conv_vk's), the CLI, batch and Python-module tests (host code over the same kernels).
+set(HAPTIC_SWIFTSHADER_GTESTS test_conv_vk test_engine test_engine_faults test_kernel_self_check
+    test_mano_vk test_network_fixture test_network_vk test_ops_vk)
+set(HAPTIC_SWIFTSHADER_PYTESTS test_demo_backends test_mano_torch_ref)
+set(HAPTIC_SWIFTSHADER_ICD "/usr/lib/chromium/vk_swiftshader_icd.json" CACHE FILEPATH
+    "SwiftShader's Vulkan ICD manifest (Debian's chromium-common); the _swiftshader tests use it")
+set(HAPTIC_SWIFTSHADER_ENV "VK_ICD_FILENAMES=${HAPTIC_SWIFTSHADER_ICD}")
+if(EXISTS "${HAPTIC_SWIFTSHADER_ICD}")
+  set(HAPTIC_SWIFTSHADER ON)
+elseif(DEFINED ENV{CI})
+  # CI installs it (tools/setup.sh): a missing ICD is a broken set-up, so it fails rather than
+  # quietly dropping the second device.
+  set(HAPTIC_SWIFTSHADER OFF)
+  add_test(NAME swiftshader_icd_present
+           COMMAND sh -c "echo '${HAPTIC_SWIFTSHADER_ICD} is missing (Debian chromium-common, tools/setup.sh)'; exit 1")
+  set_tests_properties(swiftshader_icd_present PROPERTIES LABELS "vulkan;swiftshader")
+  message(WARNING "SwiftShader ICD ${HAPTIC_SWIFTSHADER_ICD} missing: test swiftshader_icd_present fails")
+else()
+  set(HAPTIC_SWIFTSHADER OFF)
+  message(STATUS "SwiftShader ICD ${HAPTIC_SWIFTSHADER_ICD} missing: the _swiftshader tests are not registered")
+endif()
+
+# One gtest program's tests, discovered at test time, with an environment and labels. Each
+# semicolon of a list must survive three rounds of list expansion (our call,
+# gtest_discover_tests' argument parsing, the PRE_TEST script), or only its first entry is set:
+# seven backslashes, written as a bracket argument so CMake takes them literally.
+function(haptic_gtest name)
+  cmake_parse_arguments(A "" "PREFIX;SUFFIX" "ENV;LABELS" ${ARGN})
+  string(REPLACE ";" [=[\\\\\\\;]=] env "${A_ENV}")
+  string(REPLACE ";" [=[\\\\\\\;]=] labels "${A_LABELS}")
+  set(extra)
+  if(A_PREFIX)
+    list(APPEND extra TEST_PREFIX "${A_PREFIX}")
+  endif()
+  if(A_SUFFIX)
+    list(APPEND extra TEST_SUFFIX "${A_SUFFIX}")
+  endif()
+  gtest_discover_tests(${name} ${extra} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60
+                       PROPERTIES ENVIRONMENT "${env}" LABELS "${labels}" TIMEOUT 1200)
+endfunction()
+
 foreach(src IN LISTS HAPTIC_TESTS)
   get_filename_component(name "${src}" NAME_WE)
   add_executable(${name} "${src}")
@@ -28,23 +82,23 @@ foreach(src IN LISTS HAPTIC_TESTS)
   if(TARGET haptic_host)
     target_link_libraries(${name} PRIVATE haptic_host)
   endif()
-  # Each semicolon of the list must survive three rounds of list expansion (our call,
-  # gtest_discover_tests' argument parsing, the PRE_TEST script), or only its first entry is
-  # set: seven backslashes, written as a bracket argument so CMake takes them literally.
-  string(REPLACE ";" [=[\\\\\\\;]=] env_escaped "${HAPTIC_TEST_ENV}")
-  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60
-                       PROPERTIES ENVIRONMENT "${env_escaped}" TIMEOUT 1200)
+  set(labels)
+  if(name IN_LIST HAPTIC_VULKAN_GTESTS)
+    set(labels vulkan lavapipe)
+  endif()
+  haptic_gtest(${name} ENV ${HAPTIC_TEST_ENV} LABELS ${labels})
+  if(HAPTIC_SWIFTSHADER AND name IN_LIST HAPTIC_SWIFTSHADER_GTESTS)
+    haptic_gtest(${name} SUFFIX "_swiftshader" ENV ${HAPTIC_TEST_ENV} ${HAPTIC_SWIFTSHADER_ENV}
+                 LABELS vulkan swiftshader)
+  endif()
   if(name IN_LIST HAPTIC_BASELINE_ISA_TESTS)
-    string(REPLACE ";" [=[\\\\\\\;]=] env_baseline "${HAPTIC_TEST_ENV};HAPTIC_CPU_ISA=baseline")
-    gtest_discover_tests(${name} TEST_PREFIX "isa_baseline." DISCOVERY_MODE PRE_TEST
-                         DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${env_baseline}" TIMEOUT 1200)
+    haptic_gtest(${name} PREFIX "isa_baseline." ENV ${HAPTIC_TEST_ENV} "HAPTIC_CPU_ISA=baseline")
   endif()
 endforeach()
 
 file(GLOB HAPTIC_PY_TESTS CONFIGURE_DEPENDS py/test_*.py)
 foreach(src IN LISTS HAPTIC_PY_TESTS)
   get_filename_component(name "${src}" NAME_WE)
-  add_test(NAME py_${name} COMMAND "${HAPTIC_PYTHON}" "${src}")
   set(env ${HAPTIC_TEST_ENV})
   if(TARGET haptic)
     list(APPEND env "HAPTIC_BIN=$<TARGET_FILE:haptic>")
@@ -56,8 +110,17 @@ foreach(src IN LISTS HAPTIC_PY_TESTS)
   if(TARGET haptic_vk_py)
     list(APPEND env "HAPTIC_PYMODULE=$<TARGET_FILE:haptic_vk_py>")
   endif()
+  add_test(NAME py_${name} COMMAND "${HAPTIC_PYTHON}" "${src}")
   # A Python test that prints "SKIP:" and exits 77 has skipped (e.g. fixtures absent).
   set_tests_properties(py_${name} PROPERTIES ENVIRONMENT "${env}" SKIP_RETURN_CODE 77 TIMEOUT 1200)
+  if(name IN_LIST HAPTIC_VULKAN_PYTESTS)
+    set_tests_properties(py_${name} PROPERTIES LABELS "vulkan;lavapipe")
+  endif()
+  if(HAPTIC_SWIFTSHADER AND name IN_LIST HAPTIC_SWIFTSHADER_PYTESTS)
+    add_test(NAME py_${name}_swiftshader COMMAND "${HAPTIC_PYTHON}" "${src}")
+    set_tests_properties(py_${name}_swiftshader PROPERTIES ENVIRONMENT "${env};${HAPTIC_SWIFTSHADER_ENV}"
+                         SKIP_RETURN_CODE 77 TIMEOUT 1200 LABELS "vulkan;swiftshader")
+  endif()
 endforeach()
 
 # The network on the kernel self-check's fallbacks (issue 17): the matmul and attention variants a
@@ -70,5 +133,6 @@ if(TARGET test_network_vk)
                    --gtest_filter=Windows/NetworkVk.MatchesCpuReference/B1T1:Windows/NetworkVk.MatchesCpuReference/B1T4_f16)
   set(env ${HAPTIC_TEST_ENV}
       "HAPTIC_SELF_CHECK_FORCE_FAIL=matmul_lanes,matmul_lanes_f16w,matmul_tiled,matmul_tiled_f16w,matmul_coop,attention_rows")
-  set_tests_properties(network_vk_on_self_check_fallbacks PROPERTIES ENVIRONMENT "${env}" TIMEOUT 1200)
+  set_tests_properties(network_vk_on_self_check_fallbacks PROPERTIES ENVIRONMENT "${env}" TIMEOUT 1200
+                       LABELS "vulkan;lavapipe")
 endif()
