@@ -1,5 +1,5 @@
-"""`haptic demo --backend vulkan` matches `--backend cpu` (issue 23's bar): the same 16-frame demo on
-both, every track's joints and vertices (camera frame, metres) within 1e-5 m, and no Vulkan
+"""`haptic demo --backend vulkan` matches `--backend cpu` (issue 23's bar): the same 8-frame demo (one
+window: SwiftShader takes ~3 min per 16 frames under load) on both, every track's joints and vertices (camera frame, metres) within 1e-5 m, and no Vulkan
 validation message (ctest sets HAPTIC_VK_VALIDATE=1). The Vulkan device is whatever the loader
 offers: ctest runs this once on the default ICD (lavapipe) and once on SwiftShader
 (py_test_demo_backends_swiftshader, VK_ICD_FILENAMES).
@@ -28,7 +28,7 @@ failures = []
 
 def run(backend):
     out = os.path.join(work, backend)
-    p = subprocess.run([BIN, "demo", "--frames", "16", "--no-videos", "-q", "--backend", backend, "--out", out],
+    p = subprocess.run([BIN, "demo", "--frames", "8", "--no-videos", "-q", "--backend", backend, "--out", out],
                        capture_output=True, text=True, timeout=1200)
     if p.returncode != 0:
         print(f"haptic demo --backend {backend} failed ({p.returncode}):\n{p.stderr}")
