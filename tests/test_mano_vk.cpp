@@ -87,10 +87,13 @@ TEST_P(ManoVk, MatchesFixture) {
 INSTANTIATE_TEST_SUITE_P(Kernels, ManoVk, testing::Values("generic", "lp"),
                          [](const auto& i) { return std::string(i.param); });
 
-class ManoVkBatch : public testing::TestWithParam<std::tuple<int, const char*>> {};
+class ManoVkBatch : public testing::TestWithParam<std::tuple<int, std::string>> {};
 
 TEST_P(ManoVkBatch, MatchesCpuPath) {
-  const auto [N, kernel] = GetParam();
+  // A string, not a const char*: gtest prints a tuple's pointers with their address, and ctest's
+  // test names carry that print.
+  const int N = std::get<0>(GetParam());
+  const char* const kernel = std::get<1>(GetParam()).c_str();
   const uint64_t seed = 900 + N;
   SCOPED_TRACE("seed " + std::to_string(seed));
   const ManoModel m = mano_from_arrays(make_synthetic_hand(7), "mano.", "synthetic hand");
@@ -122,7 +125,8 @@ TEST_P(ManoVkBatch, MatchesCpuPath) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Batches, ManoVkBatch,
-                         testing::Combine(testing::Values(1, 7, 13, 20, 64), testing::Values("generic", "lp")),
+                         testing::Combine(testing::Values(1, 7, 13, 20, 64),
+                                          testing::Values(std::string("generic"), std::string("lp"))),
                          [](const auto& i) {
                            return "N" + std::to_string(std::get<0>(i.param)) + "_" + std::get<1>(i.param);
                          });

@@ -210,11 +210,13 @@ struct AttnCase {
 // Both kernels on every device, one test each: a workgroup per query row (kernels/attention.comp,
 // "generic") and the query blocks of CPU devices (attention_rows.comp, "rows", where dh and the
 // strides allow vec4s; "not supported" elsewhere).
-class AttentionVk : public testing::TestWithParam<std::tuple<AttnCase, const char*>> {};
+class AttentionVk : public testing::TestWithParam<std::tuple<AttnCase, std::string>> {};
 
 TEST_P(AttentionVk, MatchesReference) {
   const AttnCase c = std::get<0>(GetParam());
-  const char* const kernel = std::get<1>(GetParam());
+  // A string, not a const char*: gtest prints a tuple's pointers with their address, and ctest's
+  // test names carry that print.
+  const char* const kernel = std::get<1>(GetParam()).c_str();
   const uint64_t seed = 77 + c.batch * 13 + c.heads * 101 + c.Lq * 1009 + c.Lk * 7 + c.dh;
   SCOPED_TRACE("seed " + std::to_string(seed));
   const int inner = c.heads * c.dh;
@@ -291,7 +293,7 @@ INSTANTIATE_TEST_SUITE_P(
                         // Query blocks of attention_rows.comp with a short last block: 16 rows
                         // (Lq ≥ 64) and 4 rows per invocation.
                         AttnCase{1, 3, 70, 50, 12}, AttnCase{2, 2, 5, 37, 8}),
-        testing::Values("generic", "rows")),
+        testing::Values(std::string("generic"), std::string("rows"))),
     [](const auto& info) {
       const auto& c = std::get<0>(info.param);
       return "b" + std::to_string(c.batch) + "h" + std::to_string(c.heads) + "q" +
@@ -302,11 +304,11 @@ INSTANTIATE_TEST_SUITE_P(
 // Both kernels on every device, one test each: the workgroup tree (kernels/layernorm.comp,
 // "generic") and the subgroup rows of CPU devices (layernorm_rows.comp, "rows", where the shape
 // and the subgroup allow; "not supported" elsewhere).
-class LayerNormVk : public testing::TestWithParam<std::tuple<std::pair<int, int>, const char*>> {};
+class LayerNormVk : public testing::TestWithParam<std::tuple<std::pair<int, int>, std::string>> {};
 
 TEST_P(LayerNormVk, MatchesReference) {
-  const auto [shape, kernel] = GetParam();
-  const auto [rows, cols] = shape;
+  const auto [rows, cols] = std::get<0>(GetParam());
+  const char* const kernel = std::get<1>(GetParam()).c_str();  // a string param: see AttentionVk
   const uint64_t seed = 5 + rows * 31 + cols;
   SCOPED_TRACE("seed " + std::to_string(seed));
   auto x = random_floats(size_t(rows) * cols, seed, -3.f, 5.f);  // an offset mean on purpose
@@ -342,7 +344,7 @@ INSTANTIATE_TEST_SUITE_P(Shapes, LayerNormVk,
                                                           std::pair{1, 1}, std::pair{7, 33}, std::pair{129, 257},
                                                           std::pair{17, 36}, std::pair{20, 2048},
                                                           std::pair{3, 5000}),
-                                          testing::Values("generic", "rows")),
+                                          testing::Values(std::string("generic"), std::string("rows"))),
                          [](const auto& info) {
                            const auto rc = std::get<0>(info.param);
                            return std::to_string(rc.first) + "x" + std::to_string(rc.second) + "_" +
