@@ -320,9 +320,9 @@ def issue15(haptic, tmp, video, boxes, weights, bj):
         check([fr["interpolated"] for fr in js["frames"]] == want, "json frames carry interpolated")
     else:
         check(False, f"run with gaps: {r.stderr[-300:]}")
-    readme = open(os.path.join(os.environ.get("HAPTIC_SOURCE", os.path.join(os.path.dirname(__file__), "..", "..")),
-                               "README.md")).read()
-    check("at least half" in readme and "interpolated" in readme, "README documents the gap rule")
+    doc = open(os.path.join(os.environ.get("HAPTIC_SOURCE", os.path.join(os.path.dirname(__file__), "..", "..")),
+                            "docs", "outputs.md")).read()
+    check("at least half" in doc and "interpolated" in doc, "docs/outputs.md documents the gap rule")
 
     # 13. Tiny boxes are warned about, with the size the network expects.
     tiny = json.loads(json.dumps(bj))

@@ -1,4 +1,4 @@
-"""`haptic devices` shows the kernel self-check (issue 17): per family the variant a run uses and
+"""`haptic devices` shows the kernel self-check: per family the variant a run uses and
 how each tried variant did against the CPU reference; with a variant forced to disagree
 (HAPTIC_SELF_CHECK_FORCE_FAIL) the family falls back to its next variant, exactly one line on
 stderr says so, and a family with no variant left makes the command fail with a clear error."""
@@ -49,7 +49,8 @@ check(p.returncode == 0, "a fallback still exits 0")
 lines = [l for l in p.stderr.splitlines() if "kernel self-check" in l]
 check(len(lines) == 1, f"exactly one line says so: {lines}")
 check(lines and bad in lines[0] and "using matmul_generic" in lines[0], "it names the failing and the used variant")
-check(f"matmul f32: uses matmul_generic | {bad} FAIL" in p.stdout, "devices shows the fallback")
+check(f"matmul f32: uses matmul_generic (ran matmul) | {bad} FAIL" in p.stdout,
+      "devices shows the fallback and the shader that ran")
 
 p = devices("layernorm_rows,layernorm")
 check(p.returncode != 0, "no layernorm kernel left: the command fails")

@@ -14,6 +14,8 @@ if(TARGET haptic)
   install(TARGETS haptic RUNTIME DESTINATION "${CMAKE_INSTALL_BINDIR}" COMPONENT haptic)
 endif()
 install(FILES README.md DESTINATION "${HAPTIC_INSTALL_DOCDIR}" COMPONENT haptic)
+# README's links point into docs/, so the installed README keeps them.
+install(DIRECTORY docs DESTINATION "${HAPTIC_INSTALL_DOCDIR}" COMPONENT haptic)
 install(DIRECTORY docs/ DESTINATION "${HAPTIC_INSTALL_DOCDIR}" COMPONENT haptic)
 
 # The Python module: relative to the prefix, so --prefix and the package's /usr both hold.
