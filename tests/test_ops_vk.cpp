@@ -200,7 +200,9 @@ TEST(MatmulFamily, ChosenPerDevice) {
   EXPECT_EQ(ops::matmul_family(coop, MatmulKernel::Generic, true), MatmulKernel::Generic);
   // Lavapipe offers no cooperative matrices; the probe must say so rather than guess.
   VkHarness h;
-  if (h.gpu.ctx.info().type == "cpu") EXPECT_FALSE(h.gpu.ctx.info().coop_matmul_f16);
+  if (h.gpu.ctx.info().type == "cpu") {
+    EXPECT_FALSE(h.gpu.ctx.info().coop_matmul_f16);
+  }
 }
 
 struct AttnCase {
