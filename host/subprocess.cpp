@@ -28,21 +28,11 @@ std::string tail_of(const std::string& path, size_t keep) {
 
 }  // namespace
 
-bool on_path(const std::string& name) {
-  const char* path = std::getenv("PATH");
-  if (!path) return false;
-  std::stringstream ss(path);
-  for (std::string dir; std::getline(ss, dir, ':');) {
-    const std::string p = (dir.empty() ? std::string(".") : dir) + "/" + name;
-    if (::access(p.c_str(), X_OK) == 0 && !std::filesystem::is_directory(p)) return true;
-  }
-  return false;
-}
-
 SubprocessResult run_subprocess(const std::vector<std::string>& argv, const std::string& cwd) {
   SubprocessResult r;
   if (argv.empty()) return r;
-  char log_path[] = "/tmp/haptic-subprocess.XXXXXX";
+  std::string log = (std::filesystem::temp_directory_path() / "haptic-subprocess.XXXXXX").string();
+  char* log_path = log.data();
   const int log_fd = ::mkstemp(log_path);
   if (log_fd < 0) return r;
 

@@ -16,7 +16,4 @@ struct SubprocessResult {
 // process's environment.
 SubprocessResult run_subprocess(const std::vector<std::string>& argv, const std::string& cwd = "");
 
-// True when `name` is an executable file in a folder of PATH.
-bool on_path(const std::string& name);
-
 }  // namespace haptic
