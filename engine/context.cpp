@@ -1,5 +1,7 @@
 #include "engine/context.h"
 
+#include "engine/coverage.h"
+
 #include <algorithm>
 #include <atomic>
 #include <cstdio>
@@ -167,7 +169,7 @@ bool coop_matmul_f16_usable(VkPhysicalDevice pd, uint32_t api_version) {
   return false;
 }
 
-DeviceInfo describe(VkPhysicalDevice pd, uint32_t index) {
+DeviceInfo describe(VkPhysicalDevice pd, uint32_t index, const DeviceProfile& profile) {
   DeviceInfo d;
   d.index = index;
   VkPhysicalDeviceSubgroupProperties sub{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SUBGROUP_PROPERTIES};
@@ -222,6 +224,7 @@ DeviceInfo describe(VkPhysicalDevice pd, uint32_t index) {
     else
       d.host_bytes += mem.memoryHeaps[i].size;
   }
+  apply_profile(profile, d);
   return d;
 }
 
@@ -237,12 +240,14 @@ std::vector<VkPhysicalDevice> physical_devices(VkInstance inst) {
 
 uint64_t validation_message_count() { return g_validation_messages.load(); }
 
-std::vector<DeviceInfo> Context::list_devices() {
+std::vector<DeviceInfo> Context::list_devices() { return list_devices(DeviceProfile::from_env()); }
+
+std::vector<DeviceInfo> Context::list_devices(const DeviceProfile& profile) {
   bool debug = false;
   VkInstance inst = make_instance(false, &debug);
   std::vector<DeviceInfo> out;
   auto pds = physical_devices(inst);
-  for (uint32_t i = 0; i < pds.size(); ++i) out.push_back(describe(pds[i], i));
+  for (uint32_t i = 0; i < pds.size(); ++i) out.push_back(describe(pds[i], i, profile));
   vkDestroyInstance(inst, nullptr);
   if (VkInstance live = g_live_instance.load()) volkLoadInstance(live);
   return out;
@@ -277,7 +282,8 @@ uint32_t Context::choose_device(const std::vector<DeviceInfo>& devices,
 
 Context::Context(const ContextOptions& options) {
   validating_ = options.validate ? *options.validate : env_flag("HAPTIC_VK_VALIDATE");
-  forbid_device_mapping_ = options.forbid_device_mapping;
+  const DeviceProfile profile = options.profile ? *options.profile : DeviceProfile::from_env();
+  forbid_device_mapping_ = options.forbid_device_mapping || profile.gpu;
   bool debug_utils = false;
   instance_ = make_instance(validating_, &debug_utils);
   try {
@@ -293,7 +299,7 @@ Context::Context(const ContextOptions& options) {
     }
     auto pds = physical_devices(instance_);
     std::vector<DeviceInfo> infos;
-    for (uint32_t i = 0; i < pds.size(); ++i) infos.push_back(describe(pds[i], i));
+    for (uint32_t i = 0; i < pds.size(); ++i) infos.push_back(describe(pds[i], i, profile));
     uint32_t chosen = choose_device(infos, options);
     physical_ = pds[chosen];
     info_ = infos[chosen];
@@ -322,6 +328,8 @@ Context::Context(const ContextOptions& options) {
         }
     if (family < 0) throw Error("Vulkan device '" + info_.name + "' has no compute queue");
     queue_family_ = static_cast<uint32_t>(family);
+    coverage_note::queue(queue_family_, qf[queue_family_].queueFlags);
+    coverage_note::profile(info_.name + ": " + info_.profile);
     info_.timestamps = info_.timestamps && qf[queue_family_].timestampValidBits > 0;
 
     float prio = 1.f;

@@ -2,6 +2,7 @@
 // One Vulkan instance, one physical device, one compute queue. The device is chosen by type
 // (discrete, then integrated, then virtual, then CPU) unless an index is given by the caller or
 // by HAPTIC_VK_DEVICE.
+#include "engine/device_profile.h"
 #include "engine/vk.h"
 
 #include <array>
@@ -19,6 +20,10 @@ struct DeviceInfo {
   std::string name;
   std::string type;  // "discrete", "integrated", "virtual", "cpu", "other"
   std::string driver;
+  // Kernels shaped for a CPU device (lanes, rows, mano_skin_lp): a CPU device unless the GPU
+  // profile is on (engine/device_profile.h). Every kernel choice asks this, never `type`.
+  bool cpu_kernels = false;
+  std::string profile = "native";  // DeviceProfile::describe() of the profile applied
   uint32_t api_version = 0;
   bool storage_16bit = false;    // storageBuffer16BitAccess
   bool shader_float16 = false;   // shaderFloat16
@@ -50,6 +55,8 @@ struct ContextOptions {
   // Never map device memory, even where it is free (the GPU profile's choice on a CPU device):
   // device data stays unmapped and every transfer goes through staging.
   bool forbid_device_mapping = false;
+  // Else DeviceProfile::from_env(). The GPU profile also forbids device mapping.
+  std::optional<DeviceProfile> profile;
 };
 
 // Messages the validation layer reported (warnings and errors) since the process started.
@@ -62,8 +69,10 @@ class Context {
   Context(const Context&) = delete;
   Context& operator=(const Context&) = delete;
 
-  // Every device the loader reports, without creating a logical device.
+  // Every device the loader reports, without creating a logical device, as the profile shows
+  // them (default: the environment's).
   static std::vector<DeviceInfo> list_devices();
+  static std::vector<DeviceInfo> list_devices(const DeviceProfile& profile);
   // The index list_devices() would pick under these options.
   static uint32_t choose_device(const std::vector<DeviceInfo>& devices,
                                 const ContextOptions& options);

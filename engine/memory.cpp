@@ -1,5 +1,7 @@
 #include "engine/memory.h"
 
+#include "engine/coverage.h"
+
 #include <algorithm>
 #include <cstring>
 
@@ -57,6 +59,8 @@ Block::Block(const Context& ctx, VkDeviceSize size, MemoryUse use) : ctx_(ctx), 
   allocated_ = req.size;
   ctx.count_allocation(heap_, allocated_, false);
   if (choice.map) HVK_CHECK(vkMapMemory(ctx.device(), memory_, 0, VK_WHOLE_SIZE, 0, &mapped_));
+  cached_ = ctx.memory().memoryTypes[choice.type].propertyFlags & VK_MEMORY_PROPERTY_HOST_CACHED_BIT;
+  coverage_note::memory(memory_use_name(use), choice.type, ctx.memory().memoryTypes[choice.type].propertyFlags);
 }
 
 Block::~Block() {
@@ -84,7 +88,7 @@ Slice Arena::alloc(VkDeviceSize bytes) {
       used_ += bytes;
       Block& b = *blocks_[current_];
       void* m = b.mapped() ? static_cast<char*>(b.mapped()) + start : nullptr;
-      return Slice{b.buffer(), start, bytes, m};
+      return Slice{b.buffer(), start, bytes, m, m && b.host_cached()};
     }
     ++current_;
     cursor_ = 0;
@@ -135,6 +139,7 @@ void Transfer::copy(VkBuffer from, VkDeviceSize from_off, VkBuffer to, VkDeviceS
 
 void Transfer::upload(const Slice& dst, const void* src, VkDeviceSize bytes) {
   if (bytes > dst.size) throw Error("upload larger than its destination slice");
+  coverage_note::transfer(true, !dst.mapped);
   if (dst.mapped) {
     std::memcpy(dst.mapped, src, bytes);
     return;
@@ -151,7 +156,8 @@ void Transfer::upload(const Slice& dst, const void* src, VkDeviceSize bytes) {
 
 void Transfer::download(const Slice& src, void* dst, VkDeviceSize bytes) {
   if (bytes > src.size) throw Error("download larger than its source slice");
-  if (src.mapped) {
+  coverage_note::transfer(false, !(src.mapped && src.mapped_cached));
+  if (src.mapped && src.mapped_cached) {
     std::memcpy(dst, src.mapped, bytes);
     return;
   }

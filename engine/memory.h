@@ -18,6 +18,10 @@ struct Slice {
   VkDeviceSize offset = 0;
   VkDeviceSize size = 0;
   void* mapped = nullptr;
+  // The mapped memory is host-cached, so the host reads it at memory speed. Mapped but uncached
+  // (a resizable BAR's VRAM, write-combined) is written directly but read back through the
+  // host-cached readback staging: uncached reads across PCIe are tens of times slower.
+  bool mapped_cached = false;
   explicit operator bool() const { return buffer != VK_NULL_HANDLE; }
   // A sub-range, in bytes from this slice's start.
   Slice sub(VkDeviceSize byte_offset, VkDeviceSize bytes) const;
@@ -35,6 +39,7 @@ class Block {
   VkBuffer buffer() const { return buffer_; }
   VkDeviceSize size() const { return size_; }
   void* mapped() const { return mapped_; }
+  bool host_cached() const { return cached_; }
 
  private:
   const Context& ctx_;
@@ -44,6 +49,7 @@ class Block {
   VkDeviceSize allocated_ = 0;  // the driver's size, counted against the heap's budget
   uint32_t heap_ = 0;
   void* mapped_ = nullptr;
+  bool cached_ = false;
 };
 
 class Arena {

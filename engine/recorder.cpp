@@ -1,5 +1,7 @@
 #include "engine/recorder.h"
 
+#include "engine/coverage.h"
+
 #include <algorithm>
 
 namespace hvk {
@@ -198,7 +200,7 @@ void Recorder::dispatch(const Pipeline& p, const std::vector<Binding>& bindings,
                   std::to_string(ctx_.limits().maxStorageBufferRange));
   }
   access(bindings);
-  shaders_run_.insert(p.name);
+  if (shaders_run_.insert(p.name).second) coverage_note::shader(p.name);
 
   VkDescriptorSet set = allocate_set(p);
   std::vector<VkDescriptorBufferInfo> infos(bindings.size());

@@ -2,7 +2,8 @@
 // one a run would use (discrete, then integrated, then virtual, then CPU; --device N or
 // HAPTIC_VK_DEVICE override), and the kernel self-check on that device: per kernel family the
 // variant a run uses and what each one tried did against the CPU reference; then the CPU path's
-// GEMM libraries and the per-shape choices measured on this machine.
+// GEMM libraries and the per-shape choices measured on this machine. HAPTIC_VK_PROFILE and
+// HAPTIC_VK_DISABLE (engine/device_profile.h) show here as the device's features and profile.
 #include "engine/context.h"
 #include "host/command.h"
 #include "model/ops/device.h"
@@ -59,6 +60,8 @@ void list_devices(std::optional<uint32_t> want) {
                 mib(d.device_local_bytes).c_str(), mib(d.host_bytes).c_str(),
                 mib(d.max_storage_buffer_range).c_str());
     std::printf("      timestamps: %s\n", d.timestamps ? "yes" : "no");
+    std::printf("      profile: %s (kernels shaped for a %s)\n", d.profile.c_str(),
+                d.cpu_kernels ? "CPU device" : "GPU");
   }
   std::printf("using device %u (* above)%s\n", chosen,
               want ? " as asked by --device" : std::getenv("HAPTIC_VK_DEVICE") ? " from HAPTIC_VK_DEVICE" : "");
@@ -67,7 +70,9 @@ void list_devices(std::optional<uint32_t> want) {
   o.device_index = chosen;
   ops::Device dev(o);
   const ops::SelfCheck& s = ops::self_check(dev);
-  std::printf("kernel self-check on device %u against the CPU reference (%.0f ms):\n", chosen, s.ms);
+  std::printf("kernel self-check on device %u against the CPU reference (%.0f ms, profile %s, device memory %s):\n",
+              chosen, s.ms, dev.ctx().info().profile.c_str(),
+              dev.ctx().forbid_device_mapping() ? "never mapped (staging)" : "mapped where the device allows");
   for (const auto& f : s.families) std::printf("  %s\n", ops::describe(f).c_str());
   list_cpu_gemm();
 }

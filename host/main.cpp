@@ -1,10 +1,12 @@
 // haptic: 4D hand trajectories from monocular video (HaPTIC) on any Vulkan device.
+#include "engine/coverage.h"
 #include "host/command.h"
 #include "host/nearest_name.h"
 #include "host/signals.h"
 
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <exception>
 #include <string>
@@ -71,6 +73,7 @@ std::string describe(const CLI::ParseError& e, CLI::App& app, int argc, char** a
 
 int main(int argc, char** argv) {
   haptic::install_signal_cleanup();
+  std::atexit(hvk::append_coverage_log);  // HAPTIC_COVERAGE_LOG: tools/vk_coverage.sh
   CLI::App app{"haptic: 4D hand trajectories from monocular videos (HaPTIC) on Vulkan"};
   app.require_subcommand(1);
   auto cmds = haptic::commands();

@@ -55,7 +55,7 @@ ManoVk::ManoVk(const ManoModel& m, ops::Device& dev, hvk::Arena& w) : m_(m) {
   weights_ = put(dev, w, m_.lbs_weights);
   const char* force = std::getenv("HAPTIC_MANO_KERNEL");
   // Unforced: what the device's self-check let through, where it ran (CPU devices prefer lp).
-  lp_ = force ? std::string(force) == "lp" : ops::checked_mano_lp(dev.ctx().info(), dev.ctx().info().type == "cpu");
+  lp_ = force ? std::string(force) == "lp" : ops::checked_mano_lp(dev.ctx().info(), dev.ctx().info().cpu_kernels);
   const uint32_t P = m_.P();
   p4_ = (P + 3) / 4 * 4;
   if (lp_) {

@@ -27,7 +27,12 @@ NetworkVk::NetworkVk(const Weights& w, const NetworkOptions& o, const ManoModel*
   if (mano) mano_ = std::make_unique<ManoVk>(*mano, *dev_, *weights_);
 }
 
-std::string NetworkVk::device_name() const { return dev_->ctx().info().name; }
+// With the profile where it is not the device's own (HAPTIC_VK_PROFILE, HAPTIC_VK_DISABLE), so a
+// summary says which choices produced its numbers.
+std::string NetworkVk::device_name() const {
+  const auto& info = dev_->ctx().info();
+  return info.profile == "native" ? info.name : info.name + " (profile " + info.profile + ")";
+}
 
 Network::DeviceMemory NetworkVk::device_memory() const {
   return {weights_->bytes_used(), acts_->bytes_used() + dev_->arena().bytes_used(),

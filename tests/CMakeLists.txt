@@ -15,7 +15,7 @@ set(HAPTIC_TEST_ENV
 # a CPU without AVX2, against the same fixtures and tolerances.
 set(HAPTIC_BASELINE_ISA_TESTS test_ops_ref test_graph_cpu test_cpu_isa)
 
-add_library(haptic_testmain STATIC test_main.cpp testutil.cpp)
+add_library(haptic_testmain STATIC test_main.cpp testutil.cpp vk_harness.cpp)
 target_link_libraries(haptic_testmain PUBLIC GTest::gtest haptic_model)
 target_include_directories(haptic_testmain PUBLIC "${CMAKE_SOURCE_DIR}")
 
@@ -25,7 +25,7 @@ list(REMOVE_ITEM HAPTIC_TESTS "${CMAKE_CURRENT_SOURCE_DIR}/test_main.cpp")
 # CI machines; a GPU where there is one) with labels "vulkan;lavapipe", and again on SwiftShader
 # (another conformant CPU Vulkan, with the spec's minimum texel count and a subgroup of 4) with
 # the suffix "_swiftshader" and labels "vulkan;swiftshader". The Vulkan programs and Python tests:
-set(HAPTIC_VULKAN_GTESTS test_batch test_conv_vk test_engine test_engine_faults test_graph_vk
+set(HAPTIC_VULKAN_GTESTS test_batch test_conv_vk test_device_profile test_engine test_engine_faults test_graph_vk
     test_kernel_self_check test_mano_vk test_network_fixture test_network_vk test_ops_vk test_run_ux)
 set(HAPTIC_VULKAN_PYTESTS test_batch_camera_cli test_batch_cli test_bench_peak test_camera_motion_cli
     test_demo_backends test_detect_cli test_detector_models_vk test_determinism test_faults
@@ -35,12 +35,35 @@ set(HAPTIC_VULKAN_PYTESTS test_batch_camera_cli test_batch_cli test_bench_peak t
 # end-to-end demo against the CPU path (test_demo_backends). Not there: the detector graphs
 # (test_graph_vk: its real MediaPipe models take minutes each on a CPU device; their ops are
 # test_conv_vk's), the CLI, batch and Python-module tests (host code over the same kernels).
-set(HAPTIC_SWIFTSHADER_GTESTS test_conv_vk test_engine test_engine_faults test_kernel_self_check
+set(HAPTIC_SWIFTSHADER_GTESTS test_conv_vk test_device_profile test_engine test_engine_faults test_kernel_self_check
     test_mano_vk test_network_fixture test_network_vk test_ops_vk)
 set(HAPTIC_SWIFTSHADER_PYTESTS test_demo_backends test_mano_torch_ref)
+# Two more rows on the default device (engine/device_profile.h). "_gpu_profile"
+# (HAPTIC_VK_PROFILE=gpu, labels "vulkan;gpu_profile"): the choices of a discrete GPU (tiled
+# and generic kernels, staging for every transfer, GPU batch sizes): every kernel program and
+# the end-to-end tests (network against the official fixtures, the detector against the TFLite
+# runner, the demo against the CPU path, batch). "_features_off" (HAPTIC_VK_DISABLE=all,
+# labels "vulkan;features_off"): no fp16, cooperative matrix, subgroup arithmetic or texel
+# buffers, so every fallback: the same end-to-end tests (the self-check with every feature off
+# is test_device_profile's, on every row).
+set(HAPTIC_GPU_PROFILE_GTESTS test_batch test_conv_vk test_engine test_engine_faults test_kernel_self_check
+    test_mano_vk test_network_fixture test_network_vk test_ops_vk)
+set(HAPTIC_GPU_PROFILE_PYTESTS test_batch_cli test_demo_backends test_detector_models_vk)
+set(HAPTIC_FEATURES_OFF_GTESTS test_batch test_network_fixture)
+set(HAPTIC_FEATURES_OFF_PYTESTS test_batch_cli test_demo_backends test_detector_models_vk)
+set(HAPTIC_GPU_PROFILE_ENV "HAPTIC_VK_PROFILE=gpu")
+set(HAPTIC_FEATURES_OFF_ENV "HAPTIC_VK_DISABLE=all")
 set(HAPTIC_SWIFTSHADER_ICD "/usr/lib/chromium/vk_swiftshader_icd.json" CACHE FILEPATH
     "SwiftShader's Vulkan ICD manifest (Debian's chromium-common); the _swiftshader tests use it")
 set(HAPTIC_SWIFTSHADER_ENV "VK_ICD_FILENAMES=${HAPTIC_SWIFTSHADER_ICD}")
+# Each row's Vulkan test programs append what they ran (shaders, staging, memory types, queues:
+# engine/coverage.h) to build/coverage/<row>.jsonl; tools/vk_coverage.sh makes the table.
+set(HAPTIC_COVERAGE_DIR "${CMAKE_BINARY_DIR}/coverage")
+file(MAKE_DIRECTORY "${HAPTIC_COVERAGE_DIR}")
+foreach(row IN ITEMS lavapipe swiftshader gpu_profile features_off)
+  string(TOUPPER "${row}" ROW)
+  list(APPEND HAPTIC_${ROW}_ENV "HAPTIC_COVERAGE_LOG=${HAPTIC_COVERAGE_DIR}/${row}.jsonl")
+endforeach()
 if(EXISTS "${HAPTIC_SWIFTSHADER_ICD}")
   set(HAPTIC_SWIFTSHADER ON)
 elseif(DEFINED ENV{CI})
@@ -83,13 +106,23 @@ foreach(src IN LISTS HAPTIC_TESTS)
     target_link_libraries(${name} PRIVATE haptic_host)
   endif()
   set(labels)
+  set(row_env)
   if(name IN_LIST HAPTIC_VULKAN_GTESTS)
     set(labels vulkan lavapipe)
+    set(row_env ${HAPTIC_LAVAPIPE_ENV})
   endif()
-  haptic_gtest(${name} ENV ${HAPTIC_TEST_ENV} LABELS ${labels})
+  haptic_gtest(${name} ENV ${HAPTIC_TEST_ENV} ${row_env} LABELS ${labels})
   if(HAPTIC_SWIFTSHADER AND name IN_LIST HAPTIC_SWIFTSHADER_GTESTS)
     haptic_gtest(${name} SUFFIX "_swiftshader" ENV ${HAPTIC_TEST_ENV} ${HAPTIC_SWIFTSHADER_ENV}
                  LABELS vulkan swiftshader)
+  endif()
+  if(name IN_LIST HAPTIC_GPU_PROFILE_GTESTS)
+    haptic_gtest(${name} SUFFIX "_gpu_profile" ENV ${HAPTIC_TEST_ENV} ${HAPTIC_GPU_PROFILE_ENV}
+                 LABELS vulkan gpu_profile)
+  endif()
+  if(name IN_LIST HAPTIC_FEATURES_OFF_GTESTS)
+    haptic_gtest(${name} SUFFIX "_features_off" ENV ${HAPTIC_TEST_ENV} ${HAPTIC_FEATURES_OFF_ENV}
+                 LABELS vulkan features_off)
   endif()
   if(name IN_LIST HAPTIC_BASELINE_ISA_TESTS)
     haptic_gtest(${name} PREFIX "isa_baseline." ENV ${HAPTIC_TEST_ENV} "HAPTIC_CPU_ISA=baseline")
@@ -114,13 +147,16 @@ foreach(src IN LISTS HAPTIC_PY_TESTS)
   # A Python test that prints "SKIP:" and exits 77 has skipped (e.g. fixtures absent).
   set_tests_properties(py_${name} PROPERTIES ENVIRONMENT "${env}" SKIP_RETURN_CODE 77 TIMEOUT 1200)
   if(name IN_LIST HAPTIC_VULKAN_PYTESTS)
-    set_tests_properties(py_${name} PROPERTIES LABELS "vulkan;lavapipe")
+    set_tests_properties(py_${name} PROPERTIES LABELS "vulkan;lavapipe" ENVIRONMENT "${env};${HAPTIC_LAVAPIPE_ENV}")
   endif()
-  if(HAPTIC_SWIFTSHADER AND name IN_LIST HAPTIC_SWIFTSHADER_PYTESTS)
-    add_test(NAME py_${name}_swiftshader COMMAND "${HAPTIC_PYTHON}" "${src}")
-    set_tests_properties(py_${name}_swiftshader PROPERTIES ENVIRONMENT "${env};${HAPTIC_SWIFTSHADER_ENV}"
-                         SKIP_RETURN_CODE 77 TIMEOUT 1200 LABELS "vulkan;swiftshader")
-  endif()
+  foreach(row IN ITEMS swiftshader gpu_profile features_off)
+    string(TOUPPER "${row}" ROW)
+    if(name IN_LIST HAPTIC_${ROW}_PYTESTS AND (NOT row STREQUAL "swiftshader" OR HAPTIC_SWIFTSHADER))
+      add_test(NAME py_${name}_${row} COMMAND "${HAPTIC_PYTHON}" "${src}")
+      set_tests_properties(py_${name}_${row} PROPERTIES ENVIRONMENT "${env};${HAPTIC_${ROW}_ENV}"
+                           SKIP_RETURN_CODE 77 TIMEOUT 1200 LABELS "vulkan;${row}")
+    endif()
+  endforeach()
 endforeach()
 
 # The network on the kernel self-check's fallbacks (issue 17): the matmul and attention variants a

@@ -246,8 +246,9 @@ TEST(GraphCpu, BatchIsPerImage) {
   for (int i = 0; i < 3; ++i) {
     one.run(x.data() + size_t(i) * one.input_size());
     const auto o = one.output(0), t = three.output(0);
-    if (detector::pool_threads() > 1 && detector::pool_threads() <= 3)
+    if (detector::pool_threads() > 1 && detector::pool_threads() <= 3) {
       for (size_t k = 0; k < o.size(); ++k) ASSERT_EQ(o[k], t[size_t(i) * o.size() + k]) << i << " " << k;
+    }
   }
 }
 

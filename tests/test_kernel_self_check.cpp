@@ -37,7 +37,7 @@ class SelfCheckTest : public testing::Test {
   void SetUp() override { ops::forget_self_checks(); }
   void TearDown() override { ops::forget_self_checks(); }
   VkHarness h;
-  bool cpu() const { return vk().info().type == "cpu"; }
+  bool cpu() const { return vk().info().cpu_kernels; }
 };
 
 TEST_F(SelfCheckTest, EveryFamilyPassesAsTheDeviceComes) {
@@ -239,7 +239,9 @@ TEST_F(SelfCheckTest, EnvironmentForcesTheFailureAtDeviceSetUp) {
   const std::string bad = cpu() ? "matmul_lanes" : "matmul_tiled";
   ASSERT_EQ(setenv("HAPTIC_SELF_CHECK_FORCE_FAIL", ("nonexistent," + bad).c_str(), 1), 0);
   testing::internal::CaptureStderr();
-  auto d = std::make_unique<ops::Device>(hvk::ContextOptions{vk().info().index, {}});
+  hvk::ContextOptions o;
+  o.device_index = vk().info().index;
+  auto d = std::make_unique<ops::Device>(o);
   const std::string err = testing::internal::GetCapturedStderr();
   unsetenv("HAPTIC_SELF_CHECK_FORCE_FAIL");
   std::printf("stderr: %s", err.c_str());

@@ -2,6 +2,7 @@
 // which the Vulkan validation layer printed a message; the program then exits non-zero, so
 // ctest (which runs one test per process) marks exactly that test failed.
 #include "engine/context.h"
+#include "engine/coverage.h"
 
 #include <gtest/gtest.h>
 
@@ -30,6 +31,7 @@ int main(int argc, char** argv) {
   testing::InitGoogleTest(&argc, argv);
   testing::UnitTest::GetInstance()->listeners().Append(new ValidationListener);
   int rc = RUN_ALL_TESTS();
+  hvk::append_coverage_log();  // tools/vk_coverage.sh
   for (const auto& s : g_noisy) std::fprintf(stderr, "FAILED (Vulkan validation): %s\n", s.c_str());
   return g_noisy.empty() ? rc : 1;
 }

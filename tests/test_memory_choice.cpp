@@ -197,6 +197,96 @@ TEST(MemoryChoice, AmdDiscreteWithResizableBar) {
   EXPECT_EQ(pick(t, MemoryUse::readback).type, 3u);
 }
 
+TEST(MemoryChoice, NvidiaWithResizableBar) {
+  const Table t = load("nvidia_geforce_rtx_3090_rebar.json");
+  ASSERT_EQ(t.props.memoryHeapCount, 2u);  // no small BAR heap: the BAR covers all of VRAM
+  // The host-visible device-local type (4) is in the 24340 MiB VRAM heap itself: device data is
+  // mapped there, so Transfer writes and reads it directly, without a staging copy.
+  const auto w = pick(t, MemoryUse::device, 2500 * MiB);
+  ASSERT_TRUE(w.fits) << w.why;
+  EXPECT_EQ(w.type, 4u);
+  EXPECT_EQ(w.heap, 0u);
+  EXPECT_TRUE(w.map);
+  EXPECT_EQ(flags(t, w), kDL | kHost);
+  EXPECT_EQ(w.available, 24340 * MiB);
+  EXPECT_FALSE(w.from_budget);
+  // Forbidden to map: the plain device-local type (1) of the same heap.
+  const auto g = pick(t, MemoryUse::device, 2500 * MiB, true);
+  ASSERT_TRUE(g.fits) << g.why;
+  EXPECT_EQ(g.type, 1u);
+  EXPECT_EQ(g.heap, 0u);
+  EXPECT_FALSE(g.map);
+  // Staging, where it is used, stays in system memory (heap 1) although VRAM is host-visible:
+  // uploads the uncached write-combined type (2), readbacks the host-cached one (3), never the
+  // device-local type 4.
+  const auto up = pick(t, MemoryUse::upload);
+  ASSERT_TRUE(up.fits) << up.why;
+  EXPECT_EQ(up.type, 2u);
+  EXPECT_EQ(up.heap, 1u);
+  EXPECT_EQ(flags(t, up), kHost);
+  const auto rb = pick(t, MemoryUse::readback);
+  ASSERT_TRUE(rb.fits) << rb.why;
+  EXPECT_EQ(rb.type, 3u);
+  EXPECT_EQ(rb.heap, 1u);
+  EXPECT_EQ(flags(t, rb), kHost | kCached);
+  // More than the card holds: refused with the numbers, no spill into the 65484 MiB system heap.
+  const auto big = pick(t, MemoryUse::device, 25 * GiB);
+  EXPECT_FALSE(big.fits);
+  EXPECT_EQ(big.heap, 0u);
+  EXPECT_EQ(big.type, 4u);  // the best candidate is reported
+  EXPECT_EQ(big.available, 24340 * MiB);
+  EXPECT_NE(big.why.find(std::to_string(25 * GiB)), std::string::npos) << big.why;
+  EXPECT_NE(big.why.find("24340.0 MiB"), std::string::npos) << big.why;
+  EXPECT_NE(big.why.find("device-local"), std::string::npos) << big.why;
+}
+
+TEST(MemoryChoice, NvidiaWithResizableBarUnderABudget) {
+  // The log has no VK_EXT_memory_budget figures; these are the caller's, per heap, as the engine
+  // passes them (budget minus usage, less what it allocated since).
+  const Table t = load("nvidia_geforce_rtx_3090_rebar.json");
+  ASSERT_TRUE(t.available.empty());
+  const std::vector<VkDeviceSize> left = {2 * GiB, 60 * GiB};
+  hvk::MemoryRequest r{MemoryUse::device, 1 * GiB};
+  const auto ok = hvk::choose_memory(t.props, left, r);
+  ASSERT_TRUE(ok.fits) << ok.why;
+  EXPECT_EQ(ok.type, 4u);
+  EXPECT_TRUE(ok.map);
+  EXPECT_TRUE(ok.from_budget);
+  EXPECT_EQ(ok.available, 2 * GiB);
+  // Within the heap but beyond its budget: refused, and no device-local type of another heap
+  // (there is none) nor system memory is taken instead.
+  r.bytes = 3 * GiB;
+  const auto over = hvk::choose_memory(t.props, left, r);
+  EXPECT_FALSE(over.fits);
+  EXPECT_EQ(over.heap, 0u);
+  EXPECT_TRUE(over.from_budget);
+  EXPECT_EQ(over.available, 2 * GiB);
+  EXPECT_NE(over.why.find("budget"), std::string::npos) << over.why;
+  EXPECT_NE(over.why.find(std::to_string(2 * GiB)), std::string::npos) << over.why;
+  EXPECT_TRUE(pick(t, MemoryUse::device, 3 * GiB).fits);  // without the budget the heap holds it
+  // Upload staging with the system heap's budget spent moves to the next candidate with room:
+  // the host-visible type 4 in VRAM (the uncached and cached system types share heap 1).
+  std::vector<VkDeviceSize> full = left;
+  full[1] = 0;
+  hvk::MemoryRequest s{MemoryUse::upload, 64 * MiB};
+  const auto moved = hvk::choose_memory(t.props, full, s);
+  ASSERT_TRUE(moved.fits) << moved.why;
+  EXPECT_EQ(moved.type, 4u);
+  EXPECT_EQ(moved.heap, 0u);
+  EXPECT_TRUE(moved.map);
+  // Readback staging likewise: cached system memory first, VRAM only when heap 1 is full.
+  s.use = MemoryUse::readback;
+  EXPECT_EQ(hvk::choose_memory(t.props, left, s).type, 3u);
+  EXPECT_EQ(hvk::choose_memory(t.props, full, s).type, 4u);
+  // The budget a type's heap index is beyond is not known, so that heap's size is the limit.
+  const std::vector<VkDeviceSize> only_vram = {2 * GiB};
+  const auto sys = hvk::choose_memory(t.props, only_vram, s);
+  ASSERT_TRUE(sys.fits) << sys.why;
+  EXPECT_EQ(sys.type, 3u);
+  EXPECT_FALSE(sys.from_budget);
+  EXPECT_EQ(sys.available, 65484 * MiB);
+}
+
 TEST(MemoryChoice, BudgetSmallerThanTheRequest) {
   // The RX 580's log: heap 0 is 7.75 GiB with 7.11 GiB left in its budget.
   const Table t = load("amd_radeon_rx_580_radv.json");
@@ -300,13 +390,17 @@ TEST(MemoryChoice, BufferTypeBitsAreRespected) {
 }
 
 // The choice wired in: on this machine's device (lavapipe or SwiftShader), by default device
-// memory is mapped as before; forbidden to map, the same arena and transfers go through the
-// upload and readback staging buffers, in chunks of a small staging size.
+// memory is mapped as before (not under the GPU profile); forbidden to map, the same arena and
+// transfers go through the upload and readback staging buffers, in chunks of a small staging
+// size.
 TEST(MemoryChoiceEngine, DeviceMemoryMappedByDefaultOnCpuDevices) {
   if (vk().info().type != "cpu" && vk().info().type != "integrated")
     GTEST_SKIP() << "a " << vk().info().type << " device maps device memory only with a big BAR";
   hvk::Arena arena(vk(), 1 << 20);
-  EXPECT_NE(arena.alloc(100).mapped, nullptr);
+  if (vk().forbid_device_mapping())  // HAPTIC_VK_PROFILE=gpu
+    EXPECT_EQ(arena.alloc(100).mapped, nullptr);
+  else
+    EXPECT_NE(arena.alloc(100).mapped, nullptr);
 }
 
 TEST(MemoryChoiceEngine, UnmappedDeviceMemoryGoesThroughStaging) {

@@ -11,6 +11,8 @@
 #include "model/io/array.h"
 #include "model/ref/ops_ref.h"
 
+#include <gtest/gtest-spi.h>
+
 #include <cmath>
 #include <cstdio>
 #include <set>
@@ -35,6 +37,27 @@ std::string name(const MatmulCase& c) {
          (c.bias ? "_b" : "") + (c.gelu ? "_gelu" : "") + (c.residual ? "_res" : "") +
          (c.f16 ? "_f16" : "") + kernels[static_cast<int>(c.kernel)] +
          (c.ldx ? "_ldx" + std::to_string(c.ldx) + "_off" + std::to_string(c.x_off) : "");
+}
+
+// The harness's guard regions (tests/vk_harness.h) catch a write four bytes past a buffer's
+// end and one before its start, and leave a buffer written exactly to its size alone.
+TEST(GuardRegions, AWriteOutsideABufferFailsTheTest) {
+  for (const bool before : {false, true}) {
+    VkHarness h;
+    const hvk::Slice y = h.zeros(8);
+    const std::vector<float> nine(9, 1.f);
+    const hvk::Slice outside = before ? hvk::Slice{y.buffer, y.offset - 4, y.size + 4, nullptr, false}
+                                      : hvk::Slice{y.buffer, y.offset, y.size + 4, nullptr, false};
+    h.dev.xfer().upload(outside, nine.data(), nine.size() * 4);
+    EXPECT_NONFATAL_FAILURE(h.check_guards(), before ? "(4 bytes before its start, 0 bytes past its end)" : "(0 bytes before its start, 4 bytes past its end)");
+    const uint32_t word = VkHarness::kGuardWord;  // the guard put back: not reported again at the end
+    h.dev.xfer().upload(hvk::Slice{y.buffer, before ? y.offset - 4 : y.offset + y.size, 4, nullptr, false}, &word, 4);
+  }
+  VkHarness h;
+  const hvk::Slice y = h.zeros(8);
+  h.dev.xfer().upload(y, std::vector<float>(8, 2.f).data(), 32);
+  EXPECT_TRUE(h.check_guards());
+  EXPECT_EQ(h.download(y, 8), std::vector<float>(8, 2.f));
 }
 
 class MatmulVk : public testing::TestWithParam<MatmulCase> {};
@@ -190,6 +213,7 @@ TEST(MatmulFamily, ChosenPerDevice) {
   hvk::DeviceInfo gpu, coop, cpu;
   gpu.type = coop.type = "discrete";
   cpu.type = "cpu";
+  cpu.cpu_kernels = true;
   coop.coop_matmul_f16 = true;
   EXPECT_EQ(ops::matmul_family(coop, MatmulKernel::Auto, true), MatmulKernel::Coop);
   EXPECT_EQ(ops::matmul_family(coop, MatmulKernel::Auto, false), MatmulKernel::Tiled);

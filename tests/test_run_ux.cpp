@@ -48,8 +48,12 @@ TEST(BackendChoice, AutoFollowsTheDeviceTypes) {
   const BackendChoice c = choose_backend("auto", -1);
   EXPECT_EQ(c.backend, gpu ? "vulkan" : "cpu") << c.why;
   EXPECT_NE(c.why.find("auto"), std::string::npos);
-  if (!devs.empty() && !gpu) EXPECT_NE(c.why.find("CPU device"), std::string::npos) << c.why;
-  if (!devs.empty()) EXPECT_EQ(choose_backend("auto", 0).backend, "vulkan");  // --device: the user's pick
+  if (!devs.empty() && !gpu) {
+    EXPECT_NE(c.why.find("CPU device"), std::string::npos) << c.why;
+  }
+  if (!devs.empty()) {
+    EXPECT_EQ(choose_backend("auto", 0).backend, "vulkan");  // --device: the user's pick
+  }
 }
 
 TEST(NearestName, FindsCloseNamesOnly) {
@@ -126,7 +130,9 @@ TEST(RunFolder, ChecksTheOutputBeforeAnyWork) {
   // A folder the process may not write into (root may write anywhere: then nothing to check).
   fs::create_directories(tmp / "ro");
   ::chmod((tmp / "ro").c_str(), 0555);
-  if (::geteuid() != 0) EXPECT_NE(err(tmp / "ro/out").find("Permission denied"), std::string::npos);
+  if (::geteuid() != 0) {
+    EXPECT_NE(err(tmp / "ro/out").find("Permission denied"), std::string::npos);
+  }
   ::chmod((tmp / "ro").c_str(), 0755);
 }
 

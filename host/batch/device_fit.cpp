@@ -24,7 +24,7 @@ DeviceFit probe_vulkan_device(int device_index) {
   if (device_index >= 0) o.device_index = uint32_t(device_index);
   const uint32_t i = hvk::Context::choose_device(devs, o);
   if (i >= devs.size()) return fit;
-  fit.cpu_device = devs[i].type == "cpu";
+  fit.cpu_device = devs[i].cpu_kernels;
   fit.max_buffer = devs[i].max_storage_buffer_range;
   return fit;
 }

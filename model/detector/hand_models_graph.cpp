@@ -91,8 +91,9 @@ class GraphHandModels : public HandModels {
     if (o.backend == GraphBackend::Vulkan) {
       dev_ = std::make_unique<ops::Device>(o.device);
       device_name_ = dev_->ctx().info().name;
-      // A GPU runs several palm images in about the time of one; a CPU device does not.
-      palm_ahead_ = dev_->ctx().info().type == "cpu" ? 1 : 8;
+      // A GPU runs several palm images in about the time of one; a CPU device does not (the
+      // GPU profile takes the GPU's batch).
+      palm_ahead_ = dev_->ctx().info().cpu_kernels ? 1 : 8;
     } else {
       device_name_ = "cpu (" + ref::gemm_description() + ")";
     }

@@ -38,7 +38,7 @@ void attention(Gpu& g, const Attention& a, const char* label) {
   const char* force = std::getenv("HAPTIC_ATTENTION_KERNEL");
   // Unforced: what the device's self-check let through, where it ran.
   const bool rows = force ? std::string(force) == "rows"
-                          : checked_attention_rows(g.ctx.info(), g.ctx.info().type == "cpu");
+                          : checked_attention_rows(g.ctx.info(), g.ctx.info().cpu_kernels);
   if (rows && vec4s) {
     // Query rows per invocation: each key and value load serves that many. Measured on the ViT
     // window (16 heads, 192 queries and keys, d80; % of the FMA-peak shader): 1: 1.3, 4: 4.7,

@@ -75,7 +75,7 @@ std::pair<uint32_t, uint32_t> rows_yz(const Gpu& g, uint64_t rows) {
 ConvKernel conv_family(const hvk::DeviceInfo& d, ConvKernel requested) {
   if (requested != ConvKernel::Auto) return requested;
   // What the device's self-check let through, where it ran.
-  return checked_conv(d, d.type == "cpu" ? ConvKernel::Lanes : ConvKernel::Tiled);
+  return checked_conv(d, d.cpu_kernels ? ConvKernel::Lanes : ConvKernel::Tiled);
 }
 
 void conv2d(Gpu& g, const Conv2D& a, const char* label) {

@@ -44,8 +44,9 @@ std::map<std::string, Choice> g_choice;       // by device key
 std::map<std::string, SelfCheck> g_result;
 std::mutex g_run_mu;                          // one check at a time
 
-// A device in this process: its index and name (the loader's list does not change).
-std::string key(const hvk::DeviceInfo& d) { return std::to_string(d.index) + ":" + d.name; }
+// A device in this process as a profile shows it: its index and name (the loader's list does
+// not change) and the profile (engine/device_profile.h), whose kernels and features differ.
+std::string key(const hvk::DeviceInfo& d) { return std::to_string(d.index) + ":" + d.name + ":" + d.profile; }
 
 Choice choice_of(const hvk::DeviceInfo& d) {
   std::lock_guard<std::mutex> l(g_mu);
@@ -90,71 +91,97 @@ double worst(std::vector<float> got, const std::vector<float>& want,
   return w;
 }
 
-// Y = X·Wᵀ + b at sizes off every tile (M 40: 16-row register blocks and a partial one; N 72:
-// a 64-wide tile and an edge; K 68: a multiple of 4 for the lanes kernel's vec4s, not of the
-// matrix units' 16 or the slabs' 32), the bias as the ViT's qkv (the same pipelines the
-// network creates). Tolerance per output, from the float32 dot product's rounding: both sides
-// round in different orders, a random walk of ~√K·u·Σ|x·w|; 8× that (the tests use 4× on the
-// kernels they run; a device may contract and order sums differently) plus 4 ulp of the result;
-// the matrix-unit kernel also rounds X to fp16 (2^-11 relative) on the way in. A kernel that
-// drops or misplaces one product term misses by |x·w| ~ Σ|x·w|/K, over 50× this.
+// Y = act(X·Wᵀ + b) + R on three problems that reach the kernels' edges: M 40, N 72, K 68
+// with a bias as the ViT's qkv (16-row register blocks and a partial one, a 64-wide tile and an
+// edge; K a multiple of 4 for the lanes kernel's vec4s, not of the matrix units' 16 or the
+// slabs' 32); M 72, N 136 with the GELU epilogue (more than one workgroup row and column on
+// every variant: 64×64 tiles, 16×16 lane blocks); M 5, N 72, K 20 with the residual (the
+// few-row path of M ≤ 8, a K tail below one slab). Tolerance per output, from the float32 dot
+// product's rounding: both sides round in different orders, a random walk of ~√K·u·Σ|x·w|; 8×
+// that (the tests use 4× on the kernels they run; a device may contract and order sums
+// differently), ×1.13 through GELU (its slope is at most 1.13), plus 4 ulp of the result and of
+// the residual, and erf's 1.2e-7 relative error of the pre-activation; the matrix-unit kernel
+// also rounds X to fp16 (2^-11 relative) on the way in. A kernel that drops or misplaces one
+// product term misses by |x·w| ~ Σ|x·w|/K, over 50× this; a wrong epilogue by O(1).
 double check_matmul(Bench& b, bool f16, bool coop, bool corrupt) {
-  const int M = 40, N = 72, K = 68;
-  auto X = uniform_floats(size_t(M) * K, 11, -1.f, 1.f), W = uniform_floats(size_t(N) * K, 12, -0.5f, 0.5f),
-       bias = uniform_floats(N, 13, -1.f, 1.f);
-  std::vector<uint16_t> Wh;
-  if (f16) {
-    Wh.resize(W.size());
-    for (size_t i = 0; i < W.size(); ++i) W[i] = half_to_float(Wh[i] = float_to_half(W[i]));
-  }
-  std::vector<float> want(size_t(M) * N);
-  ref::linear(X.data(), W.data(), bias.data(), want.data(), M, N, K, ref::Act::None, nullptr);
-  b.arena.reset();
-  Linear l;
-  l.x = b.put(X);
-  l.w = f16 ? b.put(Wh.data(), Wh.size() * 2) : b.put(W);
-  l.w_f16 = f16;
-  l.b = b.put(bias);
-  l.y = b.put(std::vector<float>(want.size(), 0.f));
-  l.M = M; l.N = N; l.K = K;
-  b.d.rec().begin();
-  linear(b.d.gpu(), l, "self-check matmul");
-  b.d.rec().submit();
-  std::vector<double> tol(want.size());
-  for (int m = 0; m < M; ++m)
-    for (int n = 0; n < N; ++n) {
-      double s = 0;
-      for (int k = 0; k < K; ++k) s += std::abs(double(X[size_t(m) * K + k]) * W[size_t(n) * K + k]);
-      const size_t i = size_t(m) * N + n;
-      tol[i] = 8 * std::sqrt(double(K)) * kU * s + 4 * kU * std::abs(want[i]) + 1e-30;
-      if (coop) tol[i] += std::ldexp(s, -11);
+  struct Problem {
+    int M, N, K;
+    ref::Act act;
+    bool residual;
+  };
+  double w_all = 0;
+  for (const Problem& p : {Problem{40, 72, 68, ref::Act::None, false}, Problem{72, 136, 68, ref::Act::Gelu, false},
+                           Problem{5, 72, 20, ref::Act::None, true}}) {
+    const int M = p.M, N = p.N, K = p.K;
+    const uint64_t seed = 11 + 7 * uint64_t(M);
+    auto X = uniform_floats(size_t(M) * K, seed, -1.f, 1.f), W = uniform_floats(size_t(N) * K, seed + 1, -0.5f, 0.5f),
+         bias = uniform_floats(N, seed + 2, -1.f, 1.f), R = uniform_floats(size_t(M) * N, seed + 3, -1.f, 1.f);
+    std::vector<uint16_t> Wh;
+    if (f16) {
+      Wh.resize(W.size());
+      for (size_t i = 0; i < W.size(); ++i) W[i] = half_to_float(Wh[i] = float_to_half(W[i]));
     }
-  return worst(b.get(l.y, want.size()), want, tol, corrupt);
+    std::vector<float> want(size_t(M) * N), pre(size_t(M) * N);
+    ref::linear(X.data(), W.data(), bias.data(), want.data(), M, N, K, p.act, p.residual ? R.data() : nullptr);
+    ref::linear(X.data(), W.data(), bias.data(), pre.data(), M, N, K, ref::Act::None, nullptr);
+    b.arena.reset();
+    Linear l;
+    l.x = b.put(X);
+    l.w = f16 ? b.put(Wh.data(), Wh.size() * 2) : b.put(W);
+    l.w_f16 = f16;
+    l.b = b.put(bias);
+    if (p.residual) l.r = b.put(R);
+    l.y = b.put(std::vector<float>(want.size(), 0.f));
+    l.M = M; l.N = N; l.K = K;
+    l.act = p.act;
+    b.d.rec().begin();
+    linear(b.d.gpu(), l, "self-check matmul");
+    b.d.rec().submit();
+    std::vector<double> tol(want.size());
+    const double slope = p.act == ref::Act::Gelu ? 1.13 : 1.0;
+    for (int m = 0; m < M; ++m)
+      for (int n = 0; n < N; ++n) {
+        double s = 0;
+        for (int k = 0; k < K; ++k) s += std::abs(double(X[size_t(m) * K + k]) * W[size_t(n) * K + k]);
+        const size_t i = size_t(m) * N + n;
+        tol[i] = slope * 8 * std::sqrt(double(K)) * kU * s + 4 * kU * (std::abs(want[i]) + (p.residual ? std::abs(R[i]) : 0)) +
+                 (p.act == ref::Act::Gelu ? 1.2e-7 * std::abs(pre[i]) : 0) + 1e-30;
+        if (coop) tol[i] += slope * std::ldexp(s, -11);
+      }
+    w_all = std::max(w_all, worst(b.get(l.y, want.size()), want, tol, corrupt));
+  }
+  return w_all;
 }
 
 // One image's ViT attention rows in small: 2 heads of the ViT's 80 dimensions (its pipeline),
-// 5 queries over 7 keys, Q, K, V interleaved as the qkv matmul writes them. Outputs are convex
-// combinations of V (|v| <= 2); the logits (|q·k·scale| <= 4·√dh) carry a dh-term dot
-// product's rounding into the weights: 8·√dh·u·max|v|·(1 + max|logit|), as tests/test_ops_vk.
+// 5 queries over 7 keys, and 3 queries over 150 keys (more than the generic kernel's 64 keys
+// per pass: the online softmax rescales its running sums twice), Q, K, V interleaved as the qkv
+// matmul writes them. Outputs are convex combinations of V (|v| <= 2), whatever the number of
+// keys; the logits (|q·k·scale| <= 4·√dh) carry a dh-term dot product's rounding into the
+// weights: 8·√dh·u·max|v|·(1 + max|logit|), as tests/test_ops_vk.
 double check_attention(Bench& b, bool corrupt) {
-  const int heads = 2, dh = 80, Lq = 5, Lk = 7, inner = heads * dh, ld = 3 * inner;
-  auto q = uniform_floats(size_t(Lq) * ld, 21, -2.f, 2.f), kv = uniform_floats(size_t(Lk) * ld, 22, -2.f, 2.f);
-  const float scale = 1.f / std::sqrt(float(dh));
-  std::vector<float> want(size_t(Lq) * inner);
-  ref::attention(q.data(), ld, kv.data() + inner, ld, kv.data() + 2 * inner, ld, want.data(),
-                 inner, 1, heads, Lq, Lk, dh, scale);
-  b.arena.reset();
-  Attention a;
-  a.q = b.put(q); a.ldq = ld;
-  a.k = b.put(kv); a.k_off = inner; a.ldk = ld;
-  a.v = a.k; a.v_off = 2 * inner; a.ldv = ld;
-  a.o = b.put(std::vector<float>(want.size(), 0.f));
-  a.heads = heads; a.Lq = Lq; a.Lk = Lk; a.dh = dh; a.scale = scale;
-  b.d.rec().begin();
-  attention(b.d.gpu(), a, "self-check attention");
-  b.d.rec().submit();
-  const double t = 8 * std::sqrt(double(dh)) * kU * 2.0 * (1 + 4 * std::sqrt(double(dh)));
-  return worst(b.get(a.o, want.size()), want, std::vector<double>(want.size(), t), corrupt);
+  const int heads = 2, dh = 80, inner = heads * dh, ld = 3 * inner;
+  double w_all = 0;
+  for (auto [Lq, Lk] : {std::pair{5, 7}, {3, 150}}) {
+    auto q = uniform_floats(size_t(Lq) * ld, 21 + Lk, -2.f, 2.f), kv = uniform_floats(size_t(Lk) * ld, 22 + Lk, -2.f, 2.f);
+    const float scale = 1.f / std::sqrt(float(dh));
+    std::vector<float> want(size_t(Lq) * inner);
+    ref::attention(q.data(), ld, kv.data() + inner, ld, kv.data() + 2 * inner, ld, want.data(),
+                   inner, 1, heads, Lq, Lk, dh, scale);
+    b.arena.reset();
+    Attention a;
+    a.q = b.put(q); a.ldq = ld;
+    a.k = b.put(kv); a.k_off = inner; a.ldk = ld;
+    a.v = a.k; a.v_off = 2 * inner; a.ldv = ld;
+    a.o = b.put(std::vector<float>(want.size(), 0.f));
+    a.heads = heads; a.Lq = Lq; a.Lk = Lk; a.dh = dh; a.scale = scale;
+    b.d.rec().begin();
+    attention(b.d.gpu(), a, "self-check attention");
+    b.d.rec().submit();
+    const double t = 8 * std::sqrt(double(dh)) * kU * 2.0 * (1 + 4 * std::sqrt(double(dh)));
+    w_all = std::max(w_all, worst(b.get(a.o, want.size()), want, std::vector<double>(want.size(), t), corrupt));
+  }
+  return w_all;
 }
 
 // Three rows of the ViT's 1280 columns (its pipeline), offset mean on purpose. Normalised
@@ -178,9 +205,11 @@ double check_layernorm(Bench& b, bool corrupt) {
 }
 
 // The detector's convolutions in small: a 3×3 SAME conv of 8 to 24 channels (below 128, the
-// lanes kernel's pixel blocks; I % 4 == 0, its vec4 loads) and a 3×3 stride-2 depthwise of 16
-// channels, both with a bias, fp16 filters (what both sides see). Tolerance per output as
-// the matmul's for its n-term sum (n = 72 and 9), Σ|x·w| from the reference on |x| and |w|.
+// lanes kernel's pixel blocks; I % 4 == 0, its vec4 loads), the same 8 channels to 136 (from
+// 128 output channels the lanes kernel takes channel blocks instead, and 136 leaves a partial
+// one), and a 3×3 stride-2 depthwise of 16 channels, all with a bias, fp16 filters (what both
+// sides see). Tolerance per output as the matmul's for its n-term sum (n = 72 and 9), Σ|x·w|
+// from the reference on |x| and |w|.
 double check_conv(Bench& b, bool corrupt) {
   using tflite::Activation;
   using tflite::Padding;
@@ -194,13 +223,18 @@ double check_conv(Bench& b, bool corrupt) {
     return v;
   };
   double w_all = 0;
-  for (const bool dw : {false, true}) {
-    const int C = dw ? 16 : 8, O = dw ? 16 : 24, k = 3, stride = dw ? 2 : 1;
-    const ref::Nhwc xs{1, 9, 11, C};
+  struct Problem {
+    bool dw;
+    int C, O, h, w;
+  };
+  for (const Problem& pr : {Problem{false, 8, 24, 9, 11}, Problem{false, 8, 136, 5, 6}, Problem{true, 16, 16, 9, 11}}) {
+    const bool dw = pr.dw;
+    const int C = pr.C, O = pr.O, k = 3, stride = dw ? 2 : 1;
+    const ref::Nhwc xs{1, pr.h, pr.w, C};
     const ref::Window win{k, k, stride, stride, Padding::Same, Activation::None};
     const ref::Nhwc ys{1, ref::tflite_axis(xs.h, k, stride, win.padding).out,
                        ref::tflite_axis(xs.w, k, stride, win.padding).out, O};
-    auto x = uniform_floats(xs.size(), dw ? 41 : 42, -1.f, 1.f), bias = uniform_floats(O, 43, -1.f, 1.f);
+    auto x = uniform_floats(xs.size(), dw ? 41 : 42 + O, -1.f, 1.f), bias = uniform_floats(O, 43, -1.f, 1.f);
     auto w = uniform_floats(size_t(dw ? 1 : O) * k * k * C, dw ? 44 : 45, -0.5f, 0.5f);
     const std::vector<uint16_t> wh = halves(w);
     std::vector<float> want(ys.size()), sum_abs(ys.size());
@@ -318,7 +352,7 @@ namespace {
 SelfCheck run_locked(Device& d, const std::set<std::string>& force_fail) {
   const hvk::DeviceInfo& info = d.ctx().info();
   const auto t0 = std::chrono::steady_clock::now();
-  const bool cpu = info.type == "cpu";
+  const bool cpu = info.cpu_kernels;
   using MK = MatmulKernel;
   struct Family {
     const char* name;

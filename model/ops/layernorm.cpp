@@ -35,7 +35,7 @@ void layernorm(Gpu& g, const Slice& x, const Slice& gamma, const Slice& beta, co
   const char* force = std::getenv("HAPTIC_LAYERNORM_KERNEL");
   // Unforced: what the device's self-check let through, where it ran.
   const bool by_rows = force ? std::string(force) == "rows"
-                             : checked_layernorm_rows(g.ctx.info(), g.ctx.info().type == "cpu");
+                             : checked_layernorm_rows(g.ctx.info(), g.ctx.info().cpu_kernels);
   if (by_rows && fits) {
     // 8 lanes: one AVX2 vector, and the workgroup is one subgroup wherever it is 8 or more.
     // X, gamma and beta as texel buffers (kernels/layernorm_rows.comp).

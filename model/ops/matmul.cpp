@@ -64,7 +64,7 @@ MatmulKernel matmul_family(const hvk::DeviceInfo& d, MatmulKernel requested, boo
   switch (requested) {
     case MatmulKernel::Auto:  // what the device's self-check let through, where it ran
       return checked_matmul(d, w_f16, coop ? MatmulKernel::Coop
-                                           : d.type == "cpu" ? MatmulKernel::Lanes : MatmulKernel::Tiled);
+                                           : d.cpu_kernels ? MatmulKernel::Lanes : MatmulKernel::Tiled);
     case MatmulKernel::Coop:
       return coop ? MatmulKernel::Coop : MatmulKernel::Tiled;
     default:

@@ -1,8 +1,9 @@
 """`haptic demo --backend vulkan` matches `--backend cpu` (issue 23's bar): the same 8-frame demo (one
 window: SwiftShader takes ~3 min per 16 frames under load) on both, every track's joints and vertices (camera frame, metres) within 1e-5 m, and no Vulkan
 validation message (ctest sets HAPTIC_VK_VALIDATE=1). The Vulkan device is whatever the loader
-offers: ctest runs this once on the default ICD (lavapipe) and once on SwiftShader
-(py_test_demo_backends_swiftshader, VK_ICD_FILENAMES).
+offers: ctest runs this once on the default ICD (lavapipe), once on SwiftShader
+(py_test_demo_backends_swiftshader, VK_ICD_FILENAMES), and on lavapipe under the GPU profile and
+with every optional feature off (_gpu_profile, _features_off; engine/device_profile.h).
 
 Tolerance: both paths compute in float32 from the same inputs; they differ in summation order
 only, measured at ~1e-7 m on lavapipe and SwiftShader. 1e-5 m (0.01 mm) is 100x that and far
@@ -42,8 +43,14 @@ vk = run("vulkan")
 cpu = run("cpu")
 with open(os.path.join(vk, "summary.json")) as f:
     summary = json.load(f)
-print(f"vulkan run: backend {summary.get('backend')}, {summary.get('backend_choice', '')}; "
-      f"VK_ICD_FILENAMES={os.environ.get('VK_ICD_FILENAMES', '(loader default)')}")
+print(f"vulkan run: backend {summary.get('backend')}, device {summary.get('device')}; "
+      f"VK_ICD_FILENAMES={os.environ.get('VK_ICD_FILENAMES', '(loader default)')}, "
+      f"HAPTIC_VK_PROFILE={os.environ.get('HAPTIC_VK_PROFILE', '')}, HAPTIC_VK_DISABLE={os.environ.get('HAPTIC_VK_DISABLE', '')}")
+# Under HAPTIC_VK_PROFILE / HAPTIC_VK_DISABLE (the ctest rows _gpu_profile, _features_off) the
+# summary names the profile the numbers came from, so the row cannot pass on the native choices.
+for var, word in (("HAPTIC_VK_PROFILE", "gpu"), ("HAPTIC_VK_DISABLE", "off:")):
+    if os.environ.get(var) and word not in str(summary.get("device", "")):
+        failures.append(f"{var} is set but the summary's device says no profile: {summary.get('device')}")
 
 tracks = sorted(os.path.basename(p) for p in glob.glob(os.path.join(cpu, "*.npz")))
 if not tracks:
