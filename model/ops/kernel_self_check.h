@@ -8,6 +8,10 @@
 // asked. `haptic devices` prints the result.
 //
 // Families and their variants, best first (only those the device can run):
+// "CPU devices" below means DeviceInfo::cpu_kernels: a CPU device not under the GPU profile
+// (engine/device_profile.h). Problems reach the kernels' edges: more than one workgroup row and
+// column, M <= 8, K tails, the GELU and residual epilogues, more keys than a workgroup, 136
+// output channels.
 //   matmul f32:   lanes (CPU devices) or tiled (GPUs), then generic
 //   matmul f16w:  coop (matrix units), then lanes or tiled, then generic (fp16 weights;
 //                 names matmul_coop, matmul_lanes_f16w, ...)
@@ -30,6 +34,11 @@
 // 49 s, most of it LLVM compiling mano_skin_lp's 16×8 register blocks, which a run with MANO
 // compiles anyway and both caches keep for the next start. SwiftShader: 2.4 s for a cold
 // check and a warm one together.
+// With the edge problems (three matmuls, attention over 150 keys, a 136-channel conv; same
+// machine, load ~3.5): 49 ms of checks once the pipelines exist; 0.6-1.0 s for the first check
+// of a process with the pipeline cache file (`haptic devices`); cold (no Mesa shader cache, no
+// pipeline cache) 40.7 s natively and 5.0 s under HAPTIC_VK_PROFILE=gpu (no mano_skin_lp);
+// SwiftShader 0.6-0.7 s warm.
 #include "engine/context.h"
 #include "model/ops/detector_ops.h"
 #include "model/ops/ops.h"

@@ -20,13 +20,14 @@ def check(ok, what):
         print("FAILED:", what)
 
 
-def devices(force=None):
+def devices(force=None, extra_env=None):
     env = dict(os.environ)
     env.pop("HAPTIC_SELF_CHECK_FORCE_FAIL", None)
     if force:
         env["HAPTIC_SELF_CHECK_FORCE_FAIL"] = force
+    env.update(extra_env or {})
     p = subprocess.run([BIN, "devices"], capture_output=True, text=True, env=env, timeout=600)
-    print(f"--- haptic devices (force {force}): exit {p.returncode}\n{p.stdout}{p.stderr}")
+    print(f"--- haptic devices (force {force}, {extra_env}): exit {p.returncode}\n{p.stdout}{p.stderr}")
     return p
 
 
@@ -55,6 +56,21 @@ check(f"matmul f32: uses matmul_generic (ran matmul) | {bad} FAIL" in p.stdout,
 p = devices("layernorm_rows,layernorm")
 check(p.returncode != 0, "no layernorm kernel left: the command fails")
 check("no layernorm kernel agrees with the CPU reference" in p.stderr, "with an error that says why")
+
+# The GPU profile (engine/device_profile.h): the device says so, and its self-check runs and
+# uses the GPU's kernels, whatever the device is.
+p = devices(extra_env={"HAPTIC_VK_PROFILE": "gpu"})
+check(p.returncode == 0, "haptic devices under HAPTIC_VK_PROFILE=gpu exits 0")
+check("profile: gpu (kernels shaped for a GPU)" in p.stdout, "each device shows the GPU profile")
+check("device memory never mapped (staging)" in p.stdout, "the self-check ran with staging transfers")
+for want in ("matmul f32: uses matmul_tiled (ran matmul_tiled)", "matmul f16w: uses matmul_tiled_f16w",
+             "attention: uses attention_generic (ran attention)", "layernorm: uses layernorm (ran layernorm)",
+             "conv: uses conv_tiled (ran conv2d_tiled", "mano: uses mano_skin (ran"):
+    if "NV fp16 matmul used" in p.stdout and want.startswith("matmul f16w"):
+        want = "matmul f16w: uses matmul_coop"
+    check(want in p.stdout, f"under the GPU profile the self-check names {want!r}")
+p = devices(extra_env={"HAPTIC_VK_DISABLE": "texel"})
+check(p.returncode != 0 and "'texel' is not a feature" in p.stderr, "a misspelt feature is one clear error")
 
 if failures:
     print(f"{len(failures)} check(s) failed")
