@@ -1,5 +1,6 @@
 #include "host/run_folder.h"
 
+#include "host/batch/instance_id.h"
 #include "host/batch/video_dir.h"
 #include "model/io/array.h"
 
@@ -27,16 +28,24 @@ constexpr const char* kPartial = ".partial.";
 
 std::string reason(int e) { return std::strerror(e); }
 
-// Removes .<name>.partial.<pid> siblings whose process no longer runs.
+// Removes .<name>.partial.<host>.<pid>.<random> siblings of this host whose process no longer
+// runs (and .<name>.partial.<pid> ones, the naming before host names). Another host's are left
+// alone: whether its process runs cannot be seen from here.
 void remove_stale_staging(const fs::path& parent, const std::string& name) {
   const std::string prefix = "." + name + kPartial;
   std::error_code ec;
   for (const auto& e : fs::directory_iterator(parent, ec)) {
     const std::string n = e.path().filename().string();
     if (n.compare(0, prefix.size(), prefix) != 0) continue;
-    char* end = nullptr;
-    const long pid = std::strtol(n.c_str() + prefix.size(), &end, 10);
-    if (pid <= 0 || *end != '\0') continue;
+    const std::string id = n.substr(prefix.size());
+    std::string host = host_name_for_files();
+    long pid = 0;
+    if (!parse_instance_id(id, &host, &pid)) {
+      char* end = nullptr;
+      pid = std::strtol(id.c_str(), &end, 10);
+      if (id.empty() || *end != '\0') continue;
+    }
+    if (pid <= 0 || host != host_name_for_files()) continue;
     if (::kill(pid_t(pid), 0) == 0 || errno == EPERM) continue;  // still running
     std::error_code ignored;
     fs::remove_all(e.path(), ignored);
@@ -46,7 +55,9 @@ void remove_stale_staging(const fs::path& parent, const std::string& name) {
 }  // namespace
 
 void probe_writable_folder(const std::string& dir, const std::string& what) {
-  const std::string probe = (fs::path(dir) / (".haptic_probe." + std::to_string(::getpid()))).string();
+  // Many processes may probe one shared folder at once (shards starting together): the name is
+  // theirs alone by host, PID and a random part.
+  const std::string probe = (fs::path(dir) / (".haptic_probe." + unique_name_part())).string();
   const std::string moved = probe + ".renamed";
   int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd < 0) throw InputError(what + ": cannot create files there (" + reason(errno) + ")");
@@ -124,7 +135,7 @@ RunOutputFolder::RunOutputFolder(const std::string& out, bool force, FolderFor f
     throw InputError(what + ": cannot create the folder " + parent.string() + " (" +
                      (ec ? ec.message() : std::string("not a folder")) + ")");
   remove_stale_staging(parent, p.filename().string());
-  staging_ = (parent / ("." + p.filename().string() + kPartial + std::to_string(::getpid()))).string();
+  staging_ = (parent / ("." + p.filename().string() + kPartial + unique_name_part())).string();
   fs::remove_all(staging_, ec);
   if (::mkdir(staging_.c_str(), 0755) != 0)
     throw InputError(what + ": cannot create folders in " + parent.string() + " (" + reason(errno) + ")");

@@ -1,14 +1,14 @@
 #pragma once
 // The output folder of `haptic run` (and `haptic demo`) as one unit, the way `haptic batch`
 // commits each video's folder (host/batch/video_dir.h): the outputs are written into a hidden
-// sibling DIR/../.<name>.partial.<pid> and swapped in for DIR in one step at the end, so DIR is
+// sibling DIR/../.<name>.partial.<host>.<pid>.<random> and swapped in for DIR in one step at the end, so DIR is
 // never a mix of two runs (an older left.* beside a newer right.*) and never half written.
 //
 // Before anything is decoded the constructor checks that DIR can be made: `--out` is not empty,
 // not an existing file, its parent can be created, and a probe file can be created, written and
 // renamed there (the error says why, with the system's reason). A non-empty DIR that does not
 // hold the command's earlier outputs (FolderFor) is refused unless `force`. Staging
-// folders left by a killed run (their process is gone) are removed.
+// folders left by a killed run on this host (their process is gone) are removed.
 #include <string>
 
 namespace haptic {
