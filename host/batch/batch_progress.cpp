@@ -60,6 +60,13 @@ void BatchProgress::video_failed(const std::string& name, const std::string& err
   draw_locked(true);
 }
 
+void BatchProgress::video_skipped(const std::string& name, const std::string& why) {
+  std::lock_guard<std::mutex> lock(mu_);
+  ++skipped_;
+  line_locked("haptic batch: skipped " + name + ": " + why);
+  draw_locked(true);
+}
+
 void BatchProgress::note(const std::string& line) {
   std::lock_guard<std::mutex> lock(mu_);
   line_locked("haptic batch: " + line);
@@ -85,21 +92,22 @@ void BatchProgress::draw_locked(bool force) {
   const auto now = Clock::now();
   const auto gap = tty_ ? std::chrono::milliseconds(250) : std::chrono::milliseconds(10000);
   if (!force && now - last_ < gap) return;
-  if (!tty_ && force && done_ + failed_ < videos_) return;  // a log gets the video's own line
-  const int64_t state = (int64_t(done_ + failed_) << 40) + frames_done_;
+  if (!tty_ && force && done_ + failed_ + skipped_ < videos_) return;  // a log gets the video's own line
+  const int64_t state = (int64_t(done_ + failed_ + skipped_) << 40) + frames_done_;
   if (state == last_drawn_ && !tty_) return;
   last_drawn_ = state;
   last_ = now;
   const double s = std::chrono::duration<double>(now - start_).count();
   const double rate = s > 0 ? double(frames_done_) / s : 0;
   // Videos not opened yet are assumed as long as the average of those opened.
-  const int unplanned = videos_ - planned_videos_ - failed_unplanned_;
+  const int unplanned = videos_ - planned_videos_ - failed_unplanned_ - skipped_;
   const double avg = planned_videos_ ? double(frames_known_) / planned_videos_ : 0;
   const double total = double(frames_known_) + unplanned * avg;
   const double eta = rate > 0 ? std::max(0.0, total - double(frames_done_)) / rate : 0;
   std::string failed = failed_ ? " (" + std::to_string(failed_) + " failed)" : "";
+  if (skipped_) failed += " (" + std::to_string(skipped_) + " left to other processes)";
   std::fprintf(out_, "%shaptic batch: %d/%d videos%s, %lld/%s%lld frames, %.2f frames/s, ETA %.0f s%s",
-               tty_ ? "\r\033[K" : "", done_ + failed_, videos_, failed.c_str(), (long long)frames_done_,
+               tty_ ? "\r\033[K" : "", done_ + failed_ + skipped_, videos_, failed.c_str(), (long long)frames_done_,
                unplanned > 0 ? "~" : "", (long long)(total + 0.5), rate, eta, tty_ ? "" : "\n");
   std::fflush(out_);
   drawn_ = tty_;

@@ -22,6 +22,8 @@ class BatchProgress {
   // `frames_left`: the frames of its plan that will now never be done, or -1 when the video
   // failed before its frames were known.
   void video_failed(const std::string& name, const std::string& error, int64_t frames_left);
+  // A video this process does not compute after all (another process holds or finished it).
+  void video_skipped(const std::string& name, const std::string& why);
   void note(const std::string& line);
   void finish();
 
@@ -31,7 +33,7 @@ class BatchProgress {
   std::mutex mu_;
   FILE* out_ = nullptr;
   bool quiet_, tty_ = false, drawn_ = false;
-  int videos_, done_ = 0, failed_ = 0, planned_videos_ = 0, failed_unplanned_ = 0;
+  int videos_, done_ = 0, failed_ = 0, skipped_ = 0, planned_videos_ = 0, failed_unplanned_ = 0;
   int64_t frames_known_ = 0, frames_done_ = 0;
   int64_t last_drawn_ = -1;  // videos finished and frames done at the last status line
   std::chrono::steady_clock::time_point start_, last_;

@@ -3,6 +3,7 @@
 #include "host/batch/batch_progress.h"
 #include "host/batch/bounded_queue.h"
 #include "host/batch/video_dir.h"
+#include "host/batch/video_lock.h"
 #include "host/file_hash.h"
 #include "host/video_source.h"
 #include "model/io/array.h"
@@ -40,7 +41,21 @@ struct Job {
   size_t windows_left = 0;  // device thread only
   std::atomic<int64_t> frames_reported{0};  // written by the device thread
   std::atomic<bool> failed{false};
+  // Held from the worker's start on the video until its commit or failure; any thread may let
+  // it go, so through release_lock().
+  std::unique_ptr<VideoLock> lock;
+  std::mutex lock_mu;
 };
+
+// A failed video's staging folder is of no use to anyone: thrown away while the lock still
+// keeps others out, then the lock goes.
+void release_lock(Job& job, const std::string& out, bool discard) {
+  std::lock_guard<std::mutex> g(job.lock_mu);
+  if (!job.lock) return;
+  if (discard) discard_staging(out, job.entry.name);
+  job.lock->release();
+  job.lock.reset();
+}
 
 struct WindowItem {
   std::shared_ptr<Job> job;
@@ -126,11 +141,17 @@ BatchResult run_batch(const std::vector<ManifestEntry>& entries, const BatchOpti
   std::vector<std::shared_ptr<Job>> pending;
   std::vector<std::string> notes;
   for (const auto& e : entries) {
-    VideoRecord rec{e.name, e.video, e.boxes, e.where, describe_camera(entry_camera(e, o)), "", "", 0, 0, 0};
+    VideoRecord rec;
+    rec.name = e.name;
+    rec.video = e.video;
+    rec.boxes = e.boxes;
+    rec.where = e.where;
+    rec.camera = describe_camera(entry_camera(e, o));
     auto job = std::make_shared<Job>();
     job->record = res.videos.size();
     job->entry = e;
     job->fingerprint = video_fingerprint(e, o);
+    rec.fingerprint = job->fingerprint;
     const std::string final_dir = (fs::path(o.out) / e.name).string();
     std::string why;
     const DoneState st = o.force ? DoneState::Missing : check_done_marker(final_dir, job->fingerprint, &why);
@@ -141,7 +162,8 @@ BatchResult run_batch(const std::vector<ManifestEntry>& entries, const BatchOpti
     }
     if (st == DoneState::Changed || st == DoneState::Damaged)
       notes.push_back(e.name + ": recomputing: " + why);
-    discard_staging(o.out, e.name);
+    // Its staging is looked at only once its lock is held (worker), since another live
+    // process may be writing there now.
     job->opts = entry_options(e, o, staging_dir(o.out, e.name));
     job->opts.final_out = final_dir;
     res.videos.push_back(rec);
@@ -171,6 +193,45 @@ BatchResult run_batch(const std::vector<ManifestEntry>& entries, const BatchOpti
     progress.video_failed(job.entry.name, what, job.plan.frames ? job.plan.frames - job.frames_reported : -1);
   };
 
+  // The video's lock, before anything of it is read or written. False when the video is not
+  // this process's to compute: another live process holds it, or has completed it since the
+  // scan above.
+  std::atomic<bool> lock_warned{false};
+  const auto take_lock = [&](Job& job) {
+    const std::string& name = job.entry.name;
+    std::string holder, skip;
+    try {
+      std::unique_ptr<VideoLock> l = VideoLock::try_take(o.out, name, &holder);
+      if (!l) {
+        std::lock_guard<std::mutex> lock(mu);
+        VideoRecord& r = res.videos[job.record];
+        r.status = "held";
+        r.held_by = holder;
+        skip = "held by " + holder + ", which computes it";
+      } else {
+        if (!l->warning().empty() && !lock_warned.exchange(true)) progress.note("warning: " + l->warning());
+        std::string why;
+        if (!o.force && check_done_marker((fs::path(o.out) / name).string(), job.fingerprint, &why) ==
+                            DoneState::Complete) {
+          l->release();
+          std::lock_guard<std::mutex> lock(mu);
+          res.videos[job.record].status = "complete";
+          skip = "completed by another process meanwhile";
+        } else {
+          discard_staging(o.out, name);  // a dead holder's, if any: the lock is ours now
+          std::lock_guard<std::mutex> g(job.lock_mu);
+          job.lock = std::move(l);
+        }
+      }
+    } catch (const std::exception& e) {
+      fail(job, e.what());
+      return false;
+    }
+    if (skip.empty()) return true;
+    progress.video_skipped(name, skip);
+    return false;
+  };
+
   // Workers: open, plan, decode and preprocess, one video at a time each.
   std::atomic<size_t> next{0};
   std::atomic<int> live{jobs};
@@ -180,6 +241,7 @@ BatchResult run_batch(const std::vector<ManifestEntry>& entries, const BatchOpti
       Job& job = *pending[i];
       job.start = Clock::now();
       StageTimes t;
+      if (!take_lock(job)) continue;
       try {
         auto t0 = Clock::now();
         if (job.opts.boxes.empty()) {
@@ -225,6 +287,8 @@ BatchResult run_batch(const std::vector<ManifestEntry>& entries, const BatchOpti
         job.times.preprocess = t.preprocess;
         fail(job, e.what());
       }
+      // Failed here or on the device thread meanwhile: none of its windows will be written.
+      if (job.failed) release_lock(job, o.out, true);
       std::lock_guard<std::mutex> lock(mu);
       res.decode += t.decode;
       res.preprocess += t.preprocess;
@@ -250,6 +314,7 @@ BatchResult run_batch(const std::vector<ManifestEntry>& entries, const BatchOpti
         write_outputs(job.opts, r, res.device_name, o.backend);
         write_done_marker(job.opts.out, job.fingerprint);
         commit_video_dir(job.opts.out, (fs::path(o.out) / job.entry.name).string());
+        release_lock(job, o.out, false);
         const double secs = since(job.start);
         {
           std::lock_guard<std::mutex> lock(mu);
@@ -268,6 +333,7 @@ BatchResult run_batch(const std::vector<ManifestEntry>& entries, const BatchOpti
           res.write += since(t0);
         }
         fail(job, e.what());
+        release_lock(job, o.out, true);
       }
       job.outs.clear();  // the slots' meshes are the bulk of a finished video's memory
     }
@@ -342,6 +408,9 @@ BatchResult run_batch(const std::vector<ManifestEntry>& entries, const BatchOpti
   for (auto& t : threads) t.join();
   finished.close();
   write_thread.join();
+  // A video failed on the device thread after its worker was done with it still holds its lock.
+  for (const auto& job : pending)
+    if (job->failed) release_lock(*job, o.out, true);
   progress.finish();
   if (device_error) std::rethrow_exception(device_error);
   res.wall = since(t_start);

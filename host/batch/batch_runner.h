@@ -45,8 +45,14 @@ struct BatchOptions {
 struct VideoRecord {
   std::string name, video, boxes, where;
   std::string camera;  // its camera source: "none", "poses: FILE" or "estimate" (describe_camera)
-  std::string status;  // "done" (computed now), "complete" (earlier run), "failed"
+  // "done" (computed now), "complete" (by an earlier run, or by another process while this one
+  // ran), "failed", "held" (another live process holds its lock: that process computes it)
+  std::string status;
   std::string error;
+  std::string held_by;  // for "held": the holder, "host H pid P"
+  // What its outputs are recorded with (video_fingerprint): the reports tell a folder that
+  // another process completed from an older one by it.
+  nlohmann::json fingerprint;
   int64_t frames = 0;
   int tracks = 0;
   double seconds = 0;  // from its first decoded frame to its commit
@@ -74,7 +80,10 @@ CameraCli entry_camera(const ManifestEntry& e, const BatchOptions& o);
 // CameraInput `haptic run` makes of the same options), `out`.
 RunOptions entry_options(const ManifestEntry& e, const BatchOptions& o, const std::string& out);
 
-// Runs every entry that is not complete yet (all with force). A video's failure is recorded
+// Runs every entry that is not complete yet (all with force), each under its lock
+// (host/batch/video_lock.h): an entry whose lock another live process holds is left to it
+// ("held"), and one that another process completed since the start is "complete". A video's
+// failure is recorded
 // in its VideoRecord and the others go on; a device failure stops the batch (after the
 // videos already finished are committed) and is rethrown.
 BatchResult run_batch(const std::vector<ManifestEntry>& entries, const BatchOptions& o, Network& net,

@@ -1,16 +1,24 @@
 #include "host/batch/report.h"
 
+#include "host/batch/instance_id.h"
 #include "host/batch/video_dir.h"
 #include "host/outputs/track_files.h"
 #include "model/io/array.h"
 
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <regex>
 #include <set>
 #include <sstream>
+
+#include <fcntl.h>
+#include <sys/file.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 namespace haptic {
 
@@ -37,7 +45,7 @@ void write_json(const fs::path& p, const nlohmann::json& j) {
     write_summary_json(p.string(), j);
     return;
   }
-  const std::string tmp = p.string() + ".tmp";
+  const std::string tmp = p.string() + ".tmp." + unique_name_part();
   {
     std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
     f << j.dump(2) << "\n";
@@ -46,6 +54,77 @@ void write_json(const fs::path& p, const nlohmann::json& j) {
   std::error_code ec;
   fs::rename(tmp, p, ec);
   if (ec) throw InputError(p.string() + ": cannot write the report: " + ec.message());
+}
+
+// Several processes that finish on one folder (two instances of a shard) write its reports one
+// at a time: each reads what the one before wrote and adds to it, under an flock on
+// DIR/.reports.lock (removed by its holder while held, as the video locks are).
+class ReportsLock {
+ public:
+  explicit ReportsLock(const fs::path& dir) : path_((dir / ".reports.lock").string()) {
+    for (int attempt = 0; attempt < 100; ++attempt) {
+      const int fd = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+      if (fd < 0) throw InputError(path_ + ": cannot create the reports' lock file (" + std::strerror(errno) + ")");
+      if (::flock(fd, LOCK_EX) != 0) {  // no locks on this file system: write alone, as before
+        fd_ = fd;
+        locked_ = false;
+        return;
+      }
+      struct stat a {}, b {};
+      if (::fstat(fd, &a) == 0 && ::stat(path_.c_str(), &b) == 0 && a.st_ino == b.st_ino && a.st_dev == b.st_dev) {
+        fd_ = fd;
+        return;
+      }
+      ::close(fd);  // removed and made anew by another writer meanwhile: again
+    }
+    throw InputError(path_ + ": cannot take the reports' lock");
+  }
+  ~ReportsLock() {
+    if (locked_) ::unlink(path_.c_str());
+    ::close(fd_);
+  }
+  ReportsLock(const ReportsLock&) = delete;
+  ReportsLock& operator=(const ReportsLock&) = delete;
+
+ private:
+  std::string path_;
+  int fd_ = -1;
+  bool locked_ = true;
+};
+
+// A report of DIR that parses, or null (none yet, or not ours to trust).
+nlohmann::json read_report_or_null(const fs::path& p) {
+  std::error_code ec;
+  if (!fs::is_regular_file(p, ec)) return nullptr;
+  try {
+    return read_json(p);
+  } catch (const std::exception&) {
+    return nullptr;
+  }
+}
+
+// The videos this process left to another ("held") as they stand now: complete when their
+// folder is whole, failed when the process that held them reported them failed before us, else
+// still held (that process reports them when it finishes, after us).
+BatchResult with_others_outcomes(const BatchResult& r, const fs::path& dir, const nlohmann::json& prev_failures) {
+  BatchResult m = r;
+  for (auto& v : m.videos) {
+    if (v.status != "held") continue;
+    std::string why;
+    if (check_done_marker((dir / v.name).string(), v.fingerprint, &why) == DoneState::Complete) {
+      v.status = "complete";
+      v.held_by.clear();
+      continue;
+    }
+    if (prev_failures.is_array())
+      for (const auto& f : prev_failures)
+        if (f.is_object() && f.value("name", "") == v.name && f.contains("error")) {
+          v.status = "failed";
+          v.error = f["error"].is_string() ? f["error"].get<std::string>() : f["error"].dump();
+          v.held_by.clear();
+        }
+  }
+  return m;
 }
 
 }  // namespace
@@ -58,19 +137,23 @@ nlohmann::json batch_summary(const BatchResult& r, const BatchContext& c) {
   s["device"] = r.device_name;
   s["jobs"] = c.jobs;
   s["max_clips"] = c.max_clips;
-  int done = 0, complete = 0, failed = 0;
+  int done = 0, complete = 0, failed = 0, held = 0;
   nlohmann::json list = nlohmann::json::array();
   for (const auto& v : r.videos) {
     done += v.status == "done";
     complete += v.status == "complete";
     failed += v.status == "failed";
+    held += v.status == "held";
     nlohmann::json e = {{"name", v.name}, {"video", v.video}, {"boxes", v.boxes}, {"camera", v.camera},
                         {"status", v.status}};
     if (v.status == "done") e.update({{"frames", v.frames}, {"tracks", v.tracks}, {"seconds", v.seconds}});
     if (v.status == "failed") e["error"] = v.error;
+    if (v.status == "held") e["held_by"] = v.held_by;
     list.push_back(std::move(e));
   }
   s["videos"] = {{"in_shard", r.videos.size()}, {"done", done}, {"complete", complete}, {"failed", failed}};
+  // Only when some are: the reports of a folder one process ran alone keep their shape.
+  if (held) s["videos"]["held"] = held;
   s["frames"] = r.frames;
   s["seconds"] = {{"wall", r.wall}, {"decode", r.decode}, {"preprocess", r.preprocess},
                   {"device", r.device}, {"write", r.write}};
@@ -96,8 +179,11 @@ nlohmann::json batch_failures(const BatchResult& r) {
 std::string write_batch_reports(const BatchResult& r, const BatchContext& c) {
   const fs::path dir(c.out);
   const fs::path summary = dir / ("summary" + c.shard.tag() + ".json");
-  write_json(dir / ("failures" + c.shard.tag() + ".json"), batch_failures(r));
-  write_json(summary, batch_summary(r, c));
+  const fs::path failures = dir / ("failures" + c.shard.tag() + ".json");
+  ReportsLock lock(dir);
+  const BatchResult m = with_others_outcomes(r, dir, read_report_or_null(failures));
+  write_json(failures, batch_failures(m));
+  write_json(summary, batch_summary(m, c));
   return summary.string();
 }
 
@@ -132,7 +218,7 @@ MergedReport merge_batch_reports(const std::string& out, const std::vector<Manif
   m.failures = nlohmann::json::array();
   std::vector<int> found, missing;
   int64_t frames = 0;
-  int in_shards = 0, done = 0, complete = 0, failed = 0;
+  int in_shards = 0, done = 0, complete = 0, failed = 0, held = 0;
   double wall_max = 0, aggregate = 0;
   std::map<std::string, double> secs;
   for (int i = 0; i < N; ++i) {
@@ -151,6 +237,7 @@ MergedReport merge_batch_reports(const std::string& out, const std::vector<Manif
     done += v.value("done", 0);
     complete += v.value("complete", 0);
     failed += v.value("failed", 0);
+    held += v.value("held", 0);
     frames += j.value("frames", int64_t(0));
     for (const auto& [k, val] : j.at("seconds").items()) secs[k] += val.get<double>();
     wall_max = std::max(wall_max, j.at("seconds").value("wall", 0.0));
@@ -172,6 +259,7 @@ MergedReport merge_batch_reports(const std::string& out, const std::vector<Manif
     m.problems.push_back("shard " + std::to_string(i) + "/" + std::to_string(N) + " has not reported");
   s["shards"] = {{"count", N}, {"found", found}, {"missing", missing}};
   s["videos"] = {{"in_shards", in_shards}, {"done", done}, {"complete", complete}, {"failed", failed}};
+  if (held) s["videos"]["held"] = held;
   s["frames"] = frames;
   // Shards run side by side, so their stage seconds are machine-seconds and the batch's rate is
   // the sum of the shards' rates.

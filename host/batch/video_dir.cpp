@@ -1,5 +1,7 @@
 #include "host/batch/video_dir.h"
 
+#include "host/batch/instance_id.h"
+#include "host/batch/video_lock.h"
 #include "host/file_hash.h"
 #include "model/io/array.h"
 
@@ -39,13 +41,15 @@ nlohmann::json list_files(const std::string& dir) {
 }  // namespace
 
 std::string staging_dir(const std::string& out, const std::string& name) {
-  return (fs::path(out) / ".partial" / name).string();
+  return (fs::path(video_work_dir(out, name)) / instance_id()).string();
 }
 
 void discard_staging(const std::string& out, const std::string& name) {
+  const fs::path work = video_work_dir(out, name);
   std::error_code ec;
-  fs::remove_all(staging_dir(out, name), ec);
-  fs::remove_all(staging_dir(out, name) + ".old", ec);
+  for (const auto& e : fs::directory_iterator(work, ec))
+    if (e.path().filename() != ".lock") fs::remove_all(e.path(), ec);
+  fs::remove_all(work.string() + ".old", ec);  // the layout before locks kept one beside it
 }
 
 void write_done_marker(const std::string& dir, const nlohmann::json& fingerprint) {
@@ -53,7 +57,7 @@ void write_done_marker(const std::string& dir, const nlohmann::json& fingerprint
   j["files"] = list_files(dir);
   j["inputs"] = fingerprint;
   const fs::path final_path = fs::path(dir) / kDone;
-  const std::string tmp = final_path.string() + ".tmp";
+  const std::string tmp = final_path.string() + ".tmp." + unique_name_part();
   {
     std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
     f << j.dump(2) << "\n";

@@ -1,6 +1,7 @@
 #pragma once
 // How one video's output folder DIR/<name>/ becomes complete, and how a later run knows it is.
-// Outputs are written into DIR/.partial/<name>/ first; then `.done` is written there (the list
+// Outputs are written into a staging folder DIR/.partial/<name>/<host>.<pid>.<random>/ first
+// (by the process holding the video's lock, host/batch/video_lock.h); then `.done` is written there (the list
 // of the folder's files with their sizes and FNV-1a hashes, and the fingerprint of the inputs
 // and options that made them); then the folder is renamed to DIR/<name> in one step (an
 // atomic exchange with any earlier folder of that name). So DIR/<name>/ is always absent or
@@ -12,11 +13,15 @@
 
 namespace haptic {
 
-// DIR/.partial/<name>: where a video's outputs are written before they are committed.
+// DIR/.partial/<name>/<instance_id()>: where this process writes a video's outputs before they
+// are committed. Named by host, PID and a random part, so no two processes share one even when
+// the lock cannot be had (docs/batch.md, shared file systems).
 std::string staging_dir(const std::string& out, const std::string& name);
 
-// Removes a staging folder left behind by a killed run (only this name's, so shards sharing
-// DIR never touch each other's work).
+// Removes everything left in DIR/.partial/<name>/ but its lock file: the staging folders of
+// processes that died on this video (and the single folder of the layout before locks). Only
+// for the holder of the video's lock; only this name's, so shards sharing DIR never touch each
+// other's work.
 void discard_staging(const std::string& out, const std::string& name);
 
 // Writes `.done` into `dir` (written under a temporary name, then renamed): every regular file
