@@ -300,10 +300,11 @@ TEST(BatchVideoDir, DoneMarkerAndCommit) {
   fs::remove_all(out);
 }
 
-// Every window of two demo videos, run one window per call (as `haptic run` does) and in
-// shuffled groups across both videos: the same bytes for every clip on Vulkan. The cpu backend
-// is not bit-reproducible even from one run to the next (the same call twice can differ in the
-// last bits), so there the groups must agree to float rounding.
+// Every window of two demo videos, run one window per call (as `haptic run` does) twice, and in
+// shuffled groups across both videos. docs/batch.md, "Reproducibility": the same call again
+// gives the same bytes on both backends; grouped calls give the same bytes on Vulkan, and on the
+// cpu backend (a larger product may split its sums or take another GEMM library) agree within
+// 1e-5 x max(1, largest magnitude) per array.
 void grouping_leaves_results_unchanged(Backend backend) {
   const bool exact = backend == Backend::Vulkan;
   const fs::path dir = temp_dir(std::string("group_") + backend_name(backend));
@@ -340,6 +341,18 @@ void grouping_leaves_results_unchanged(Backend backend) {
       std::vector<const ClipTensors*> ptrs;
       for (const auto& c : it.clips) ptrs.push_back(&c);
       it.alone = run_clips(*net, mano, ptrs, T);
+      // The same call again: bit for bit on either backend.
+      const std::vector<ClipOut> again = run_clips(*net, mano, ptrs, T);
+      for (size_t c = 0; c < again.size(); ++c)
+        for (size_t t = 0; t < again[c].size(); ++t) {
+          const SlotOut& x = again[c][t];
+          const SlotOut& y = it.alone[c][t];
+          const std::vector<float> hx = {x.s, x.ux, x.uy, x.depth}, hy = {y.s, y.ux, y.uy, y.depth};
+          EXPECT_TRUE(same_bytes(hx, hy) && same_bytes(again[c][t].vertices, it.alone[c][t].vertices) &&
+                      same_bytes(again[c][t].joints, it.alone[c][t].joints) &&
+                      same_bytes(again[c][t].R, it.alone[c][t].R) && same_bytes(again[c][t].betas, it.alone[c][t].betas))
+              << "rerun of video " << v << " window " << k << " clip " << c << " slot " << t;
+        }
       items.push_back(std::move(it));
     }
   }
@@ -348,6 +361,7 @@ void grouping_leaves_results_unchanged(Backend backend) {
   std::vector<size_t> order(items.size());
   for (size_t i = 0; i < order.size(); ++i) order[i] = i;
   std::shuffle(order.begin(), order.end(), rng);
+  double worst = 0;  // the cpu backend's largest grouped-vs-alone difference, over the scale
   // Groups of 3 windows, then one group of everything.
   for (size_t group : {size_t(3), items.size()}) {  // mixed groups, then every window at once
     for (size_t g = 0; g < order.size(); g += group) {
@@ -379,6 +393,7 @@ void grouping_leaves_results_unchanged(Backend backend) {
             } else {
               ASSERT_EQ(pairs[q].first->size(), pairs[q].second->size());
               const double scale = std::max(1.0, test::max_abs(*pairs[q].second));
+              worst = std::max(worst, test::max_abs_diff(*pairs[q].first, *pairs[q].second) / scale);
               EXPECT_LE(test::max_abs_diff(*pairs[q].first, *pairs[q].second), 1e-5 * scale)
                   << names[q] << ", slot " << t;
             }
@@ -387,6 +402,7 @@ void grouping_leaves_results_unchanged(Backend backend) {
       }
     }
   }
+  if (!exact) std::printf("cpu backend, grouped vs alone: largest difference %.3g x the scale\n", worst);
   fs::remove_all(dir);
 }
 
