@@ -3,9 +3,11 @@
 // commit of a video's folder, and the property the batching rests on: grouping clips of
 // different videos into one network call gives every clip the bytes it gets alone.
 #include "host/batch/batch_runner.h"
+#include "host/batch/instance_id.h"
 #include "host/batch/manifest.h"
 #include "host/batch/shard.h"
 #include "host/batch/video_dir.h"
+#include "host/batch/video_lock.h"
 #include "host/demo_scene.h"
 #include "host/run_pipeline.h"
 #include "host/video_source.h"
@@ -20,6 +22,8 @@
 #include <fstream>
 #include <random>
 #include <set>
+
+#include <unistd.h>
 
 namespace haptic {
 namespace {
@@ -297,6 +301,45 @@ TEST(BatchVideoDir, DoneMarkerAndCommit) {
   write_file(fs::path(stage) / "x", "half");
   discard_staging(out.string(), "clip");
   EXPECT_FALSE(fs::exists(stage));
+  fs::remove_all(out);
+}
+
+// Names many processes create side by side in one shared folder: host, PID and a random part.
+TEST(BatchInstanceId, HostPidAndRandom) {
+  std::string host;
+  long pid = 0;
+  ASSERT_TRUE(parse_instance_id(instance_id(), &host, &pid)) << instance_id();
+  EXPECT_EQ(host, host_name_for_files());
+  EXPECT_EQ(pid, long(::getpid()));
+  EXPECT_EQ(instance_id(), instance_id()) << "fixed for the process";
+  EXPECT_NE(unique_name_part(), unique_name_part()) << "a fresh random part each call";
+  EXPECT_NE(staging_dir("/r", "clip").find("/r/.partial/clip/" + instance_id()), std::string::npos)
+      << staging_dir("/r", "clip");
+  for (const char* bad : {"", "12345", "h.12.abc", "h.x.0badc0de", ".12.0badc0de"})
+    EXPECT_FALSE(parse_instance_id(bad, nullptr, nullptr)) << bad;
+}
+
+// One holder per video: a second taker (another open file, as another process would have) is
+// refused with the holder's name; after release the lock file is gone and the video free again.
+TEST(BatchVideoLock, OneHolderAtATime) {
+  const fs::path out = temp_dir("lock");
+  std::string holder;
+  auto a = VideoLock::try_take(out.string(), "clip", &holder);
+  ASSERT_TRUE(a);
+  EXPECT_TRUE(a->warning().empty()) << a->warning();
+  const fs::path lock = fs::path(video_work_dir(out.string(), "clip")) / ".lock";
+  EXPECT_TRUE(fs::exists(lock));
+  EXPECT_FALSE(VideoLock::try_take(out.string(), "clip", &holder));
+  EXPECT_EQ(holder, "host " + host_name_for_files() + " pid " + std::to_string(::getpid()));
+  auto other = VideoLock::try_take(out.string(), "other", &holder);
+  EXPECT_TRUE(other) << "another video's lock is its own";
+  other.reset();
+  a->release();
+  EXPECT_FALSE(fs::exists(lock));
+  EXPECT_FALSE(fs::exists(out / ".partial")) << "the last lock takes .partial with it";
+  auto b = VideoLock::try_take(out.string(), "clip", &holder);
+  EXPECT_TRUE(b);
+  b.reset();
   fs::remove_all(out);
 }
 

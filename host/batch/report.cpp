@@ -305,6 +305,7 @@ std::string describe_summary(const nlohmann::json& s) {
                 num(fps, merged ? "aggregate" : "batch"), merged ? " (sum over shards)" : "",
                 num(fps, "decode"), num(fps, "preprocess"), num(fps, "device"), num(fps, "write"));
   std::string out = buf;
+  if (const int held = v.value("held", 0)) out += "  " + std::to_string(held) + " video(s) held by other processes (they report them)\n";
   if (!merged) {
     std::snprintf(buf, sizeof buf, "  wall %.2f s; device %.2f s in %lld calls of %.2f clips on average\n",
                   num(sec, "wall"), num(sec, "device"), (long long)s.value("device_calls", int64_t(0)),
