@@ -211,11 +211,13 @@ def mid_video(res, name):
 
 
 def kill_mid_video(res, name, what, kill):
-    """Waits until `name` is being computed, lets it run a second (into its windows), then kills."""
+    """Waits until `name` is being computed, lets it run a moment (into its decoding: on the
+    cpu backend its 24 frames take seconds; a GPU may be done sooner, which the check says), then
+    kills."""
     if not wait_for(lambda: mid_video(res, name), 120, f"{what} to start on {name}"):
         return False
-    time.sleep(1.0)
-    check(mid_video(res, name), f"{name} still in flight a second later")
+    time.sleep(0.3)
+    check(mid_video(res, name), f"{name} still in flight when killed")
     kill()
     return True
 
