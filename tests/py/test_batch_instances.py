@@ -4,6 +4,7 @@ and the last report said all four videos failed. Now, on the cpu backend:
 1. two processes started together on 4 short videos: exactly one whole folder per video, each
    computed by one process only, bit for bit those of one run alone; no staging left, no video
    reported failed, and the report that stays lists every video once;
+   (and the single run is bit for bit `haptic run`'s, on the cpu backend as on Vulkan);
 2. a video whose lock a live process holds is skipped and reported "held" (not failed), and a
    video whose holder died (lock free, its staging folder left) is taken over, the dead one's
    staging thrown away.
@@ -43,9 +44,11 @@ def content(p):
         return f.read()
 
 
-def compared_files(d):
+def compared_files(d, top_only=False):
     out = []
-    for root, _, files in os.walk(d):
+    for root, dirs, files in os.walk(d):
+        if top_only:
+            dirs.clear()
         for f in files:
             rel = os.path.relpath(os.path.join(root, f), d)
             if rel.endswith(COMPARED) and rel != "summary.json":
@@ -53,8 +56,8 @@ def compared_files(d):
     return sorted(out)
 
 
-def same_outputs(a, b, what):
-    fa, fb = compared_files(a), compared_files(b)
+def same_outputs(a, b, what, top_only=False):
+    fa, fb = compared_files(a, top_only), compared_files(b, top_only)
     check(fa == fb and len(fa) >= 3, f"{what}: same files ({len(fa)} vs {len(fb)})")
     diff = [f for f in fa if f in fb and content(os.path.join(a, f)) != content(os.path.join(b, f))]
     check(not diff, f"{what}: bit for bit{' (differ: ' + ', '.join(diff) + ')' if diff else ''}")
@@ -114,6 +117,11 @@ def body(tmp):
     r = run(common + ["--out", ref])
     check(r.returncode == 0, f"one process alone (rc {r.returncode})")
     print(f"one process: {time.time() - t0:.1f} s")
+    # `haptic demo` runs `haptic run` on its video: with the demo's own weights, video, boxes and
+    # window, the batch's folder is bit for bit that run's on the cpu backend too (one window
+    # per call, the default there: the same calls).
+    same_outputs(os.path.join(ref, "a"), os.path.join(tmp, "demo1"), "a: batch vs haptic run (cpu backend)",
+                 top_only=True)  # the demo's folder also holds its inputs/
 
     # 1. Two processes started together on one folder.
     out = os.path.join(tmp, "two")
