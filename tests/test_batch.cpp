@@ -3,9 +3,11 @@
 // commit of a video's folder, and the property the batching rests on: grouping clips of
 // different videos into one network call gives every clip the bytes it gets alone.
 #include "host/batch/batch_runner.h"
+#include "host/batch/instance_id.h"
 #include "host/batch/manifest.h"
 #include "host/batch/shard.h"
 #include "host/batch/video_dir.h"
+#include "host/batch/video_lock.h"
 #include "host/demo_scene.h"
 #include "host/run_pipeline.h"
 #include "host/video_source.h"
@@ -20,6 +22,8 @@
 #include <fstream>
 #include <random>
 #include <set>
+
+#include <unistd.h>
 
 namespace haptic {
 namespace {
@@ -300,10 +304,50 @@ TEST(BatchVideoDir, DoneMarkerAndCommit) {
   fs::remove_all(out);
 }
 
-// Every window of two demo videos, run one window per call (as `haptic run` does) and in
-// shuffled groups across both videos: the same bytes for every clip on Vulkan. The cpu backend
-// is not bit-reproducible even from one run to the next (the same call twice can differ in the
-// last bits), so there the groups must agree to float rounding.
+// Names many processes create side by side in one shared folder: host, PID and a random part.
+TEST(BatchInstanceId, HostPidAndRandom) {
+  std::string host;
+  long pid = 0;
+  ASSERT_TRUE(parse_instance_id(instance_id(), &host, &pid)) << instance_id();
+  EXPECT_EQ(host, host_name_for_files());
+  EXPECT_EQ(pid, long(::getpid()));
+  EXPECT_EQ(instance_id(), instance_id()) << "fixed for the process";
+  EXPECT_NE(unique_name_part(), unique_name_part()) << "a fresh random part each call";
+  EXPECT_NE(staging_dir("/r", "clip").find("/r/.partial/clip/" + instance_id()), std::string::npos)
+      << staging_dir("/r", "clip");
+  for (const char* bad : {"", "12345", "h.12.abc", "h.x.0badc0de", ".12.0badc0de"})
+    EXPECT_FALSE(parse_instance_id(bad, nullptr, nullptr)) << bad;
+}
+
+// One holder per video: a second taker (another open file, as another process would have) is
+// refused with the holder's name; after release the lock file is gone and the video free again.
+TEST(BatchVideoLock, OneHolderAtATime) {
+  const fs::path out = temp_dir("lock");
+  std::string holder;
+  auto a = VideoLock::try_take(out.string(), "clip", &holder);
+  ASSERT_TRUE(a);
+  EXPECT_TRUE(a->warning().empty()) << a->warning();
+  const fs::path lock = fs::path(video_work_dir(out.string(), "clip")) / ".lock";
+  EXPECT_TRUE(fs::exists(lock));
+  EXPECT_FALSE(VideoLock::try_take(out.string(), "clip", &holder));
+  EXPECT_EQ(holder, "host " + host_name_for_files() + " pid " + std::to_string(::getpid()));
+  auto other = VideoLock::try_take(out.string(), "other", &holder);
+  EXPECT_TRUE(other) << "another video's lock is its own";
+  other.reset();
+  a->release();
+  EXPECT_FALSE(fs::exists(lock));
+  EXPECT_FALSE(fs::exists(out / ".partial")) << "the last lock takes .partial with it";
+  auto b = VideoLock::try_take(out.string(), "clip", &holder);
+  EXPECT_TRUE(b);
+  b.reset();
+  fs::remove_all(out);
+}
+
+// Every window of two demo videos, run one window per call (as `haptic run` does) twice, and in
+// shuffled groups across both videos. docs/batch.md, "Reproducibility": the same call again
+// gives the same bytes on both backends; grouped calls give the same bytes on Vulkan, and on the
+// cpu backend (a larger product may split its sums or take another GEMM library) agree within
+// 1e-5 x max(1, largest magnitude) per array.
 void grouping_leaves_results_unchanged(Backend backend) {
   const bool exact = backend == Backend::Vulkan;
   const fs::path dir = temp_dir(std::string("group_") + backend_name(backend));
@@ -340,6 +384,18 @@ void grouping_leaves_results_unchanged(Backend backend) {
       std::vector<const ClipTensors*> ptrs;
       for (const auto& c : it.clips) ptrs.push_back(&c);
       it.alone = run_clips(*net, mano, ptrs, T);
+      // The same call again: bit for bit on either backend.
+      const std::vector<ClipOut> again = run_clips(*net, mano, ptrs, T);
+      for (size_t c = 0; c < again.size(); ++c)
+        for (size_t t = 0; t < again[c].size(); ++t) {
+          const SlotOut& x = again[c][t];
+          const SlotOut& y = it.alone[c][t];
+          const std::vector<float> hx = {x.s, x.ux, x.uy, x.depth}, hy = {y.s, y.ux, y.uy, y.depth};
+          EXPECT_TRUE(same_bytes(hx, hy) && same_bytes(again[c][t].vertices, it.alone[c][t].vertices) &&
+                      same_bytes(again[c][t].joints, it.alone[c][t].joints) &&
+                      same_bytes(again[c][t].R, it.alone[c][t].R) && same_bytes(again[c][t].betas, it.alone[c][t].betas))
+              << "rerun of video " << v << " window " << k << " clip " << c << " slot " << t;
+        }
       items.push_back(std::move(it));
     }
   }
@@ -348,6 +404,7 @@ void grouping_leaves_results_unchanged(Backend backend) {
   std::vector<size_t> order(items.size());
   for (size_t i = 0; i < order.size(); ++i) order[i] = i;
   std::shuffle(order.begin(), order.end(), rng);
+  double worst = 0;  // the cpu backend's largest grouped-vs-alone difference, over the scale
   // Groups of 3 windows, then one group of everything.
   for (size_t group : {size_t(3), items.size()}) {  // mixed groups, then every window at once
     for (size_t g = 0; g < order.size(); g += group) {
@@ -379,6 +436,7 @@ void grouping_leaves_results_unchanged(Backend backend) {
             } else {
               ASSERT_EQ(pairs[q].first->size(), pairs[q].second->size());
               const double scale = std::max(1.0, test::max_abs(*pairs[q].second));
+              worst = std::max(worst, test::max_abs_diff(*pairs[q].first, *pairs[q].second) / scale);
               EXPECT_LE(test::max_abs_diff(*pairs[q].first, *pairs[q].second), 1e-5 * scale)
                   << names[q] << ", slot " << t;
             }
@@ -387,6 +445,7 @@ void grouping_leaves_results_unchanged(Backend backend) {
       }
     }
   }
+  if (!exact) std::printf("cpu backend, grouped vs alone: largest difference %.3g x the scale\n", worst);
   fs::remove_all(dir);
 }
 
