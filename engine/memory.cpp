@@ -50,9 +50,12 @@ Block::Block(const Context& ctx, VkDeviceSize size, MemoryUse use) : ctx_(ctx), 
                           " (" + std::to_string(choice.available) + " bytes " +
                           (choice.from_budget ? "left in its budget)" : "in the heap)")
                     : choice.why;
-    throw Error("cannot allocate " + std::to_string(size >> 20) + " MiB of Vulkan memory on '" +
-                ctx.info().name + "': " + what + "; try fp16 weights, a smaller batch, or " +
-                "--backend cpu");
+    const std::string msg = "cannot allocate " + std::to_string(size >> 20) + " MiB of Vulkan memory on '" +
+                            ctx.info().name + "': " + what + "; try fp16 weights, a smaller batch, or " +
+                            "--backend cpu";
+    if (!choice.fits || r == VK_ERROR_OUT_OF_DEVICE_MEMORY || r == VK_ERROR_OUT_OF_HOST_MEMORY)
+      throw OutOfDeviceMemory(msg);
+    throw Error(msg);
   }
   HVK_CHECK(vkBindBufferMemory(ctx.device(), buffer_, memory_, 0));
   heap_ = choice.heap;
@@ -93,8 +96,14 @@ Slice Arena::alloc(VkDeviceSize bytes) {
     ++current_;
     cursor_ = 0;
   }
-  blocks_.push_back(
-      std::make_unique<Block>(ctx_, std::max(bytes, block_bytes_), MemoryUse::device));
+  // A whole block where it fits, else one of the request's own size: near the end of a small
+  // heap the request may fit where a block does not.
+  try {
+    blocks_.push_back(std::make_unique<Block>(ctx_, std::max(bytes, block_bytes_), MemoryUse::device));
+  } catch (const OutOfDeviceMemory&) {
+    if (bytes >= block_bytes_) throw;
+    blocks_.push_back(std::make_unique<Block>(ctx_, bytes, MemoryUse::device));
+  }
   current_ = blocks_.size() - 1;
   cursor_ = 0;
   return alloc(bytes);

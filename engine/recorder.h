@@ -56,6 +56,9 @@ class Recorder {
   void copy(const Slice& src, const Slice& dst);
   // Ends recording, submits, waits; afterwards the host may read mapped memory.
   void submit();
+  // Drops a recording that failed half-way (an allocation, a refused binding): nothing is
+  // submitted, and the next begin() starts afresh.
+  void abandon() { recording_ = false; }
 
   uint32_t dispatch_count() const { return dispatches_; }
   uint32_t barrier_count() const { return barriers_; }

@@ -12,6 +12,12 @@ struct Error : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// An allocation the device's heap (or its budget) cannot hold: a caller may retry with less
+// (haptic batch halves its call); the message names what was needed and what the heap has.
+struct OutOfDeviceMemory : Error {
+  using Error::Error;
+};
+
 const char* result_name(VkResult r);
 
 [[noreturn]] void fail(VkResult r, const char* call, const char* file, int line);

@@ -58,6 +58,13 @@ NetOutputs NetworkVk::run(const WindowInput& in, bool want_features) {
 
   ops::Gpu& g = dev_->gpu();
   g.rec.begin();
+  struct AbandonUnlessSubmitted {  // a failure mid-recording leaves the recorder usable
+    hvk::Recorder& rec;
+    bool done = false;
+    ~AbandonUnlessSubmitted() {
+      if (!done) rec.abandon();
+    }
+  } guard{g.rec};
   hvk::Slice tokens = vit_->record(g, *acts_, images, 2 * N);
   const size_t half = size_t(N) * L * C * sizeof(float);
   hvk::Slice crop = tokens.sub(0, half), full = tokens.sub(half, half);
@@ -66,6 +73,7 @@ NetOutputs NetworkVk::run(const WindowInput& in, bool want_features) {
   ops::rot6d(g, heads, rot, uint32_t(N * J), uint32_t(J), uint32_t(R));
   ManoVk::Out hand;
   if (mano_) hand = mano_->record(g, *acts_, rot, 0, heads, uint32_t(d.npose), uint32_t(R), N);
+  guard.done = true;
   g.rec.submit();
 
   NetOutputs out;

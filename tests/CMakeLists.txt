@@ -26,7 +26,7 @@ list(REMOVE_ITEM HAPTIC_TESTS "${CMAKE_CURRENT_SOURCE_DIR}/test_main.cpp")
 # (another conformant CPU Vulkan, with the spec's minimum texel count and a subgroup of 4) with
 # the suffix "_swiftshader" and labels "vulkan;swiftshader". The Vulkan programs and Python tests:
 set(HAPTIC_VULKAN_GTESTS test_batch test_conv_vk test_device_profile test_engine test_engine_faults test_graph_vk
-    test_kernel_self_check test_mano_vk test_network_fixture test_network_vk test_ops_vk test_run_ux)
+    test_kernel_self_check test_mano_vk test_memory_choice test_network_fixture test_network_vk test_ops_vk test_run_ux)
 set(HAPTIC_VULKAN_PYTESTS test_batch_camera_cli test_batch_cli test_bench_peak test_camera_motion_cli
     test_demo_backends test_detect_cli test_detector_models_vk test_determinism test_faults
     test_mano_torch_ref test_python_module test_run_cli test_run_detect_cli test_world_cli)
@@ -36,7 +36,7 @@ set(HAPTIC_VULKAN_PYTESTS test_batch_camera_cli test_batch_cli test_bench_peak t
 # (test_graph_vk: its real MediaPipe models take minutes each on a CPU device; their ops are
 # test_conv_vk's), the CLI, batch and Python-module tests (host code over the same kernels).
 set(HAPTIC_SWIFTSHADER_GTESTS test_conv_vk test_device_profile test_engine test_engine_faults test_kernel_self_check
-    test_mano_vk test_network_fixture test_network_vk test_ops_vk)
+    test_mano_vk test_memory_choice test_network_fixture test_network_vk test_ops_vk)
 set(HAPTIC_SWIFTSHADER_PYTESTS test_demo_backends test_mano_torch_ref)
 # Two more rows on the default device (engine/device_profile.h). "_gpu_profile"
 # (HAPTIC_VK_PROFILE=gpu, labels "vulkan;gpu_profile"): the choices of a discrete GPU (tiled
@@ -47,7 +47,7 @@ set(HAPTIC_SWIFTSHADER_PYTESTS test_demo_backends test_mano_torch_ref)
 # buffers, so every fallback: the same end-to-end tests (the self-check with every feature off
 # is test_device_profile's, on every row).
 set(HAPTIC_GPU_PROFILE_GTESTS test_batch test_conv_vk test_engine test_engine_faults test_kernel_self_check
-    test_mano_vk test_network_fixture test_network_vk test_ops_vk)
+    test_mano_vk test_memory_choice test_network_fixture test_network_vk test_ops_vk)
 set(HAPTIC_GPU_PROFILE_PYTESTS test_batch_cli test_demo_backends test_detector_models_vk)
 set(HAPTIC_FEATURES_OFF_GTESTS test_batch test_network_fixture)
 set(HAPTIC_FEATURES_OFF_PYTESTS test_batch_cli test_demo_backends test_detector_models_vk)
@@ -94,8 +94,14 @@ function(haptic_gtest name)
   if(A_SUFFIX)
     list(APPEND extra TEST_SUFFIX "${A_SUFFIX}")
   endif()
-  gtest_discover_tests(${name} ${extra} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60
-                       PROPERTIES ENVIRONMENT "${env}" LABELS "${labels}" TIMEOUT 1200)
+  # Without labels, no LABELS at all: an empty value would take the next word ("TIMEOUT").
+  if(labels)
+    gtest_discover_tests(${name} ${extra} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60
+                         PROPERTIES ENVIRONMENT "${env}" LABELS "${labels}" TIMEOUT 1200)
+  else()
+    gtest_discover_tests(${name} ${extra} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60
+                         PROPERTIES ENVIRONMENT "${env}" TIMEOUT 1200)
+  endif()
 endfunction()
 
 foreach(src IN LISTS HAPTIC_TESTS)

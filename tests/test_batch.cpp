@@ -3,6 +3,7 @@
 // commit of a video's folder, and the property the batching rests on: grouping clips of
 // different videos into one network call gives every clip the bytes it gets alone.
 #include "host/batch/batch_runner.h"
+#include "host/batch/fitting_call.h"
 #include "host/batch/instance_id.h"
 #include "host/batch/manifest.h"
 #include "host/batch/shard.h"
@@ -13,6 +14,7 @@
 #include "host/video_source.h"
 #include "model/io/array.h"
 #include "model/io/weights.h"
+#include "engine/vk.h"
 #include "tests/testutil.h"
 
 #include <gtest/gtest.h>
@@ -446,6 +448,84 @@ void grouping_leaves_results_unchanged(Backend backend) {
     }
   }
   if (!exact) std::printf("cpu backend, grouped vs alone: largest difference %.3g x the scale\n", worst);
+  fs::remove_all(dir);
+}
+
+// A device whose memory holds the activations of `fits` clips per call: a larger call fails as
+// the engine fails it (hvk::OutOfDeviceMemory) before anything runs; otherwise the real network.
+class SmallDevice : public Network {
+ public:
+  SmallDevice(Network& net, int fits) : net_(net), fits_(fits) {}
+  const ModelConfig& config() const override { return net_.config(); }
+  NetOutputs run(const WindowInput& in, bool want_features) override {
+    ++calls_;
+    if (in.B > fits_)
+      throw hvk::OutOfDeviceMemory("cannot allocate the activations of " + std::to_string(in.B) + " clips");
+    return net_.run(in, want_features);
+  }
+  std::string device_name() const override { return net_.device_name(); }
+  int calls() const { return calls_; }
+
+ private:
+  Network& net_;
+  int fits_, calls_ = 0;
+};
+
+// docs/batch.md: a call that does not fit the device's memory runs in halves and the batch
+// groups fewer clips from then on, with the same bytes (Vulkan's grouping is exact); one clip
+// that does not fit is the engine's error.
+TEST(BatchGrouping, ACallBeyondTheDeviceMemoryRunsInHalves) {
+  const fs::path dir = temp_dir("fitting");
+  const DemoScene a = make_demo_scene((dir / "a").string(), 3, 4);
+  const Weights w = load_weights(a.weights);
+  const ManoModel mano = *mano_from_weights(w);
+  NetworkOptions no;
+  no.backend = Backend::Vulkan;
+  auto net = make_network(w, no, &mano);
+  RunOptions opts;
+  opts.quiet = true;
+  opts.smoothing = BoxSmoothing::None;
+  opts.window = 3;
+  opts.video = a.video;
+  opts.boxes = a.boxes;
+  VideoSource video(a.video);
+  const VideoPlan plan = plan_video(opts, net->config(), video);
+  WindowProducer producer(plan, video, a.video);
+  StageTimes times;
+  std::vector<ClipTensors> clips;
+  for (size_t k = 0; k < producer.windows(); ++k)
+    for (auto& c : producer.produce(k, times)) clips.push_back(std::move(c));
+  ASSERT_GE(clips.size(), 3u);
+  std::vector<const ClipTensors*> ptrs;
+  for (const auto& c : clips) ptrs.push_back(&c);
+
+  SmallDevice small(*net, 1);
+  size_t limit = 8;
+  testing::internal::CaptureStderr();
+  const std::vector<ClipOut> fitted = run_clips_fitting(small, mano, ptrs, plan.T, limit, false);
+  const std::string err = testing::internal::GetCapturedStderr();
+  EXPECT_EQ(limit, 1u);
+  EXPECT_NE(err.find("does not fit the device's memory"), std::string::npos) << err;
+  // One line per drop of the limit (halving N clips down to 1 drops it about log2 N times).
+  const size_t lines = size_t(std::count(err.begin(), err.end(), '\n'));
+  EXPECT_GE(lines, 1u) << err;
+  EXPECT_LE(lines, 4u) << err;
+  ASSERT_EQ(fitted.size(), clips.size());
+  for (size_t c = 0; c < clips.size(); ++c) {
+    const std::vector<ClipOut> alone = run_clips(*net, mano, {ptrs[c]}, plan.T);
+    for (size_t t = 0; t < alone[0].size(); ++t) {
+      EXPECT_TRUE(same_bytes(fitted[c][t].vertices, alone[0][t].vertices)) << "clip " << c << " slot " << t;
+      EXPECT_TRUE(same_bytes(fitted[c][t].joints, alone[0][t].joints)) << "clip " << c << " slot " << t;
+    }
+  }
+  // Two fit: the first split leaves calls of at most two.
+  SmallDevice two(*net, 2);
+  limit = 8;
+  EXPECT_EQ(run_clips_fitting(two, mano, ptrs, plan.T, limit, true).size(), clips.size());
+  EXPECT_EQ(limit, ptrs.size() > 2 ? 2u : 8u);
+  SmallDevice none(*net, 0);
+  limit = 8;
+  EXPECT_THROW(run_clips_fitting(none, mano, {ptrs[0]}, plan.T, limit, true), hvk::OutOfDeviceMemory);
   fs::remove_all(dir);
 }
 

@@ -157,6 +157,22 @@ TEST(Engine, TexelBindingsAreChecked) {
   EXPECT_EQ(d.download(y, 16), want);
 }
 
+// A recording that failed half-way (here a refused binding) is abandoned: nothing runs, and the
+// recorder records and runs the next one as if the failure had not happened.
+TEST(Engine, AnAbandonedRecordingLeavesTheRecorderUsable) {
+  ops::Device d(vk());
+  auto y = d.upload(std::vector<float>(8, 3.f));
+  d.rec().begin();
+  d.rec().fill(y, 0);
+  EXPECT_THROW(d.rec().begin(), hvk::Error);  // still recording
+  d.rec().abandon();
+  EXPECT_EQ(d.download(y, 8), std::vector<float>(8, 3.f));  // the fill never ran
+  d.rec().begin();
+  d.rec().fill(y, 0);
+  d.rec().submit();
+  EXPECT_EQ(d.download(y, 8), std::vector<float>(8, 0.f));
+}
+
 TEST(Engine, PipelineCacheReusesAndPersists) {
   const auto path = std::filesystem::temp_directory_path() / ("haptic_pc_" + std::to_string(getpid()));
   std::filesystem::remove(path);

@@ -437,7 +437,7 @@ TEST(MemoryChoiceEngine, BeyondTheHeapIsOneErrorWithTheNumbers) {
   std::string e;
   try {
     hvk::Block blk(ctx, heap + GiB, MemoryUse::device);
-  } catch (const hvk::Error& err) {
+  } catch (const hvk::OutOfDeviceMemory& err) {  // the type a caller retries with less on
     e = err.what();
   }
   EXPECT_NE(e.find("cannot allocate"), std::string::npos) << e;

@@ -2,6 +2,7 @@
 
 #include "host/batch/batch_progress.h"
 #include "host/batch/bounded_queue.h"
+#include "host/batch/fitting_call.h"
 #include "host/batch/video_dir.h"
 #include "host/batch/video_lock.h"
 #include "host/file_hash.h"
@@ -176,7 +177,7 @@ BatchResult run_batch(const std::vector<ManifestEntry>& entries, const BatchOpti
   for (const auto& n : notes) progress.note(n);
 
   const int jobs = std::max(1, o.jobs);
-  const size_t max_clips = size_t(std::max(1, o.max_clips));
+  size_t max_clips = size_t(std::max(1, o.max_clips));  // lowered where the device's memory is short
   BoundedQueue<WindowItem> windows(std::max<size_t>(2 * size_t(jobs), max_clips + size_t(jobs)));
   BoundedQueue<std::shared_ptr<Job>> finished(1 << 20);
   std::mutex mu;  // res.videos' fields of running jobs and the stage sums
@@ -383,7 +384,7 @@ BatchResult run_batch(const std::vector<ManifestEntry>& entries, const BatchOpti
       if (ptrs.empty()) continue;
       const int T = live_items.front().job->plan.T;
       auto t0 = Clock::now();
-      std::vector<ClipOut> outs = run_clips(net, mano, ptrs, T);
+      std::vector<ClipOut> outs = run_clips_fitting(net, mano, ptrs, T, max_clips, o.quiet);
       const double dt = since(t0);
       res.device += dt;
       ++res.device_calls;
