@@ -1,15 +1,18 @@
 // haptic_bench: the `haptic bench` benchmark without the haptic program (no OpenCV), for a
 // bare GPU machine. Same options, same output (bench/lib).
 #include "bench/lib/bench.h"
+#include "engine/coverage.h"
 #include "model/io/array.h"
 
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <string>
 
 using namespace haptic;
 
 int main(int argc, char** argv) {
+  std::atexit(hvk::append_coverage_log);  // HAPTIC_COVERAGE_LOG: tools/vk_coverage.sh
   bench::Options o;
   auto need = [&](int& i) -> std::string {
     if (i + 1 >= argc) {
