@@ -2,6 +2,10 @@
 
 #include "model/io/array.h"
 
+#if HAPTIC_ISA_X86
+#include <cpuid.h>
+#endif
+
 #include <cctype>
 #include <cstdlib>
 #include <fstream>
@@ -65,6 +69,30 @@ CpuIsa cpu_isa() {
   // A function-local static: thread-safe, and an invalid HAPTIC_CPU_ISA throws at every use.
   static const CpuIsa chosen = choose_isa(std::getenv("HAPTIC_CPU_ISA"), best_supported_isa());
   return chosen;
+}
+
+std::string bf16_unit_name(CpuBf16 u) {
+  switch (u) {
+    case CpuBf16::AmxBf16: return "amx_bf16";
+    case CpuBf16::Avx512Bf16: return "avx512_bf16";
+    case CpuBf16::None: break;
+  }
+  return "none";
+}
+
+CpuBf16 cpu_native_bf16() {
+#if HAPTIC_ISA_X86
+  if (!cpu_supports(CpuIsa::Avx512)) return CpuBf16::None;
+  unsigned a, b, c, d;
+  if (!__get_cpuid_count(7, 0, &a, &b, &c, &d)) return CpuBf16::None;
+  const unsigned max_sub = a;
+  const bool amx = (d >> 22) & 1u && (d >> 24) & 1u;  // AMX-BF16 and AMX-TILE
+  bool avx512_bf16 = false;
+  if (max_sub >= 1 && __get_cpuid_count(7, 1, &a, &b, &c, &d)) avx512_bf16 = (a >> 5) & 1u;
+  if (amx) return CpuBf16::AmxBf16;
+  if (avx512_bf16) return CpuBf16::Avx512Bf16;
+#endif
+  return CpuBf16::None;
 }
 
 std::string cpu_model_name() {

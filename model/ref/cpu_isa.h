@@ -31,6 +31,18 @@ CpuIsa choose_isa(const char* forced, CpuIsa best);
 // The level in use, chosen once on first use (HAPTIC_CPU_ISA or the best supported).
 CpuIsa cpu_isa();
 
+// The CPU's own bf16 matrix units, which oneDNN's bf16 kernels use (the bf16 path runs on any
+// CPU: without them it emulates the same arithmetic, model/ref/gemm_bf16.h). Read from CPUID at
+// run time, with the OS saving the AVX-512 state (x86-64-v4) as a precondition; AMX's tile state
+// is requested from Linux by oneDNN itself.
+enum class CpuBf16 {
+  None,
+  Avx512Bf16,  // AVX512_BF16 dot products (Cooper Lake, Sapphire Rapids, AMD Zen 4/5)
+  AmxBf16,     // AMX tiles with bf16 (Sapphire Rapids and later); such CPUs have AVX512_BF16 too
+};
+std::string bf16_unit_name(CpuBf16 u);  // "none", "avx512_bf16", "amx_bf16"
+CpuBf16 cpu_native_bf16();
+
 // The CPU's model name from /proc/cpuinfo ("AMD EPYC 7B13"), "unknown CPU" where it has none.
 std::string cpu_model_name();
 

@@ -51,21 +51,12 @@ bool gemm_backend_runs(GemmBackend b, bool serial) {
   return gemm_backend_available(b) && (b != GemmBackend::Blis || !serial);
 }
 
-namespace {
-
-// OpenMP's thread count for the calling thread only (an ICV of its data environment), which
-// OpenBLAS's split, oneDNN and Eigen all read.
-struct OneThread {
-  int was = omp_get_max_threads();
-  OneThread() { omp_set_num_threads(1); }
-  ~OneThread() { omp_set_num_threads(was); }
-};
-
-}  // namespace
+OneOmpThread::OneOmpThread() : was(omp_get_max_threads()) { omp_set_num_threads(1); }
+OneOmpThread::~OneOmpThread() { omp_set_num_threads(was); }
 
 void gemm_nt_on(GemmBackend b, bool serial, const float* X, int ldx, const float* W, int ldw,
                 float* Y, int ldy, int M, int N, int K, float beta) {
-  std::optional<OneThread> one;
+  std::optional<OneOmpThread> one;
   if (serial) one.emplace();
   switch (b) {
     case GemmBackend::OpenBlas: return gemm_nt_openblas(X, ldx, W, ldw, Y, ldy, M, N, K, beta);

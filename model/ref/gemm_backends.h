@@ -39,6 +39,16 @@ inline bool gemm_runs_serial(int M, int N, int K) {
   return double(gemm_row_class(M)) * N * K < kSerialGemmMacs;
 }
 
+// OpenMP's thread count set to 1 for the calling thread while it lives (an ICV of its data
+// environment, which OpenBLAS's split, oneDNN and Eigen all read): a serial product.
+struct OneOmpThread {
+  int was;
+  OneOmpThread();
+  ~OneOmpThread();
+  OneOmpThread(const OneOmpThread&) = delete;
+  OneOmpThread& operator=(const OneOmpThread&) = delete;
+};
+
 // Whether the backend can run in that mode: BLIS only threaded (its thread count is
 // process-wide, not per call).
 bool gemm_backend_runs(GemmBackend b, bool serial);
