@@ -16,10 +16,22 @@ enum class Backend { Cpu, Vulkan };
 Backend parse_backend(const std::string& s);  // "cpu" | "vulkan", else InputError
 const char* backend_name(Backend b);
 
+// The arithmetic of the network's matrix products (`--precision`). Each backend implements
+// some; make_network refuses the others rather than computing another precision silently:
+//   F32  both backends;
+//   F16  Vulkan: matmul weights rounded to fp16 on the device (float32 sums);
+//   Bf16 cpu: the ViT's and decoder's products in bf16 with float32 sums (model/ref/gemm_bf16.h).
+enum class Precision { F32, F16, Bf16 };
+Precision parse_precision(const std::string& s);  // "f32" | "f16" | "bf16", else InputError
+const char* precision_name(Precision p);
+// InputError, naming what does, where the backend does not implement the precision.
+void check_precision(Backend b, Precision p);
+
 struct NetworkOptions {
   Backend backend = Backend::Vulkan;
   hvk::ContextOptions device;   // which Vulkan device
-  bool f16_weights = false;     // round float32 matmul weights to fp16 on the device
+  Precision precision = Precision::F32;
+  bool f16_weights = false;     // the same as precision F16 (its older spelling, Vulkan only)
   bool profile = false;         // per-dispatch GPU timings (Vulkan)
 };
 

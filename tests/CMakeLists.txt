@@ -128,6 +128,12 @@ foreach(src IN LISTS HAPTIC_TESTS)
     haptic_gtest(${name} PREFIX "isa_baseline." ENV ${HAPTIC_TEST_ENV} "HAPTIC_CPU_ISA=baseline")
   endif()
 endforeach()
+# The CPU path's bf16 network again with each way of computing its products forced
+# (model/ref/gemm_bf16.h: oneDNN on packed weights, or emulated on the float32 GEMM), so both are
+# held to the same bars on every machine whichever one it would pick.
+foreach(way IN ITEMS onednn emulated)
+  haptic_gtest(test_network_bf16 PREFIX "bf16_${way}." ENV ${HAPTIC_TEST_ENV} "HAPTIC_BF16_GEMM=${way}")
+endforeach()
 
 file(GLOB HAPTIC_PY_TESTS CONFIGURE_DEPENDS py/test_*.py)
 foreach(src IN LISTS HAPTIC_PY_TESTS)

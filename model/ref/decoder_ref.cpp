@@ -1,5 +1,6 @@
 #include "model/ref/decoder_ref.h"
 
+#include "model/ref/linear_layer.h"
 #include "model/ref/ops_ref.h"
 
 #include <cmath>
@@ -13,7 +14,7 @@ const std::string kL = kT + "transformer.";
 
 }  // namespace
 
-DecoderRef::DecoderRef(const Weights& w) : c_(w.config.dec) {
+DecoderRef::DecoderRef(const Weights& w, bool bf16) : c_(w.config.dec) {
   const int D = c_.dim, I = c_.inner(), Cx = c_.context_dim;
   // The query token is a single zero scalar: Linear(1 -> D) gives exactly its bias (the weight
   // is read for its shape only, 0·w being 0 for any finite w).
@@ -30,7 +31,7 @@ DecoderRef::DecoderRef(const Weights& w) : c_(w.config.dec) {
   };
   ca_kv_.w.reserve(size_t(c_.depth) * 2 * I * Cx);
   global_kv_.w.reserve(size_t(c_.depth) * 2 * I * Cx);
-  auto cross_attn = [&](const std::string& k, StackedKv& kv) {
+  auto cross_attn = [&](const std::string& k, Linear& kv) {
     const Linear l = take_linear(w, k + ".fn.to_kv", 2 * I, Cx, false);
     kv.w.insert(kv.w.end(), l.w.begin(), l.w.end());
     return CrossAttn{take_norm(w, k + ".norm", D), take_linear(w, k + ".fn.to_q", I, D, false),
@@ -52,6 +53,20 @@ DecoderRef::DecoderRef(const Weights& w) : c_(w.config.dec) {
     b.ff = FeedForward{take_norm(w, f + ".norm", D), take_linear(w, f + ".fn.net.0", c_.mlp_dim, D, true),
                        take_linear(w, f + ".fn.net.3", D, c_.mlp_dim, true)};
   }
+  for (Linear* kv : {&ca_kv_, &global_kv_}) {
+    kv->out = c_.depth * 2 * I;
+    kv->in = Cx;
+  }
+  if (bf16) {
+    // Packed for a video window of one clip: 8 query rows, 8·L context rows.
+    const int N = 8, L = w.config.vit.tokens();
+    to_bf16(ca_kv_, N * L);
+    to_bf16(global_kv_, N * L);
+    for (Block& b : blocks_)
+      for (Linear* l : {&b.sa_v, &b.sa.out, &b.ca.q, &b.ca.out, &b.xview.qkv, &b.xview.out,
+                        &b.global.q, &b.global.out, &b.ff.fc1, &b.ff.fc2})
+        to_bf16(*l, N);
+  }
 }
 
 void DecoderRef::cross(const CrossAttn& a, const float* kv, int ld, int L, int N,
@@ -60,7 +75,7 @@ void DecoderRef::cross(const CrossAttn& a, const float* kv, int ld, int L, int N
   std::vector<float> h(size_t(N) * D), q(size_t(N) * I), o(size_t(N) * I);
   tap(t, name + "_in", x.data(), x.size());
   layernorm(x.data(), a.norm.g.data(), a.norm.b.data(), h.data(), N, D, c_.ln_eps);
-  linear(h.data(), a.q.w.data(), nullptr, q.data(), N, I, D);
+  apply(a.q, h.data(), q.data(), N);
   // One query per frame against that frame's L context tokens.
   attention(q.data(), I, kv, ld, kv + I, ld, o.data(), I, N, c_.heads, 1, L, c_.dim_head,
             float(1.0 / std::sqrt(double(c_.dim_head))));
@@ -71,11 +86,11 @@ void DecoderRef::residual_out(const Linear& l, const float* in, int N, const std
                               std::vector<float>& x, const Tap* t) const {
   if (t && *t) {
     std::vector<float> y(size_t(N) * l.out);
-    linear(in, l.w.data(), l.bias(), y.data(), N, l.out, l.in);
+    apply(l, in, y.data(), N);
     tap(t, name + "_out", y.data(), y.size());
     add(x.data(), y.data(), int64_t(y.size()));
   } else {
-    linear(in, l.w.data(), l.bias(), x.data(), N, l.out, l.in, Act::None, x.data());
+    apply(l, in, x.data(), N, Act::None, x.data());
   }
 }
 
@@ -91,12 +106,12 @@ std::vector<float> DecoderRef::run(const float* crop_ctx, const float* full_ctx,
     tap(t, "tok_emb", e.data(), e.size());
   }
   // Keys and values of every block's cross-attentions: two products per window.
-  const int Cx = c_.context_dim, KV = int(blocks_.size()) * 2 * I;
+  const int KV = int(blocks_.size()) * 2 * I;
   const size_t kv_size = size_t(N) * L * KV;
   if (kv_crop_.size() < kv_size) kv_crop_.resize(kv_size);
   if (kv_full_.size() < kv_size) kv_full_.resize(kv_size);
-  linear(crop_ctx, ca_kv_.w.data(), nullptr, kv_crop_.data(), N * L, KV, Cx);
-  linear(full_ctx, global_kv_.w.data(), nullptr, kv_full_.data(), N * L, KV, Cx);
+  apply(ca_kv_, crop_ctx, kv_crop_.data(), N * L);
+  apply(global_kv_, full_ctx, kv_full_.data(), N * L);
   std::vector<float> h(size_t(N) * D), in(size_t(N) * D), v(size_t(N) * I),
       qkv(size_t(N) * 3 * I), o(size_t(N) * I), m(size_t(N) * c_.mlp_dim);
   for (size_t d = 0; d < blocks_.size(); ++d) {
@@ -106,7 +121,7 @@ std::vector<float> DecoderRef::run(const float* crop_ctx, const float* full_ctx,
     //    output is the value projection.
     tap(t, p + "sa_in", x.data(), x.size());
     layernorm(x.data(), b.sa.norm.g.data(), b.sa.norm.b.data(), h.data(), N, D, c_.ln_eps);
-    linear(h.data(), b.sa_v.w.data(), nullptr, v.data(), N, I, D);
+    apply(b.sa_v, h.data(), v.data(), N);
     residual_out(b.sa.out, v.data(), N, p + "sa", x, t);
     // 2. Crop cross-attention.
     cross(b.ca, kv_crop_.data() + size_t(d) * 2 * I, KV, L, N, p + "ca", x, t);
@@ -117,7 +132,7 @@ std::vector<float> DecoderRef::run(const float* crop_ctx, const float* full_ctx,
         in[size_t(n) * D + j] = x[size_t(n) * D + j] + pe_[size_t(n % T) * D + j];
     tap(t, p + "xview_in", in.data(), in.size());
     layernorm(in.data(), b.xview.norm.g.data(), b.xview.norm.b.data(), h.data(), N, D, c_.ln_eps);
-    linear(h.data(), b.xview.qkv.w.data(), nullptr, qkv.data(), N, 3 * I, D);
+    apply(b.xview.qkv, h.data(), qkv.data(), N);
     attention(qkv.data(), 3 * I, qkv.data() + I, 3 * I, qkv.data() + 2 * I, 3 * I, o.data(), I, B,
               c_.heads, T, T, c_.dim_head, scale);
     residual_out(b.xview.out, o.data(), N, p + "xview", x, t);
@@ -126,7 +141,7 @@ std::vector<float> DecoderRef::run(const float* crop_ctx, const float* full_ctx,
     // 5. Feed-forward.
     tap(t, p + "ff_in", x.data(), x.size());
     layernorm(x.data(), b.ff.norm.g.data(), b.ff.norm.b.data(), h.data(), N, D, c_.ln_eps);
-    linear(h.data(), b.ff.fc1.w.data(), b.ff.fc1.bias(), m.data(), N, c_.mlp_dim, D, Act::Gelu);
+    apply(b.ff.fc1, h.data(), m.data(), N, Act::Gelu);
     residual_out(b.ff.fc2, m.data(), N, p + "ff", x, t);
   }
   return x;

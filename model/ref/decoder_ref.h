@@ -13,7 +13,9 @@ namespace haptic::ref {
 
 class DecoderRef {
  public:
-  explicit DecoderRef(const Weights& w);
+  // bf16: every product with a weight in bf16 (gemm_bf16.h); norms, attention and the
+  // residuals stay float32.
+  explicit DecoderRef(const Weights& w, bool bf16 = false);
   const DecoderConfig& config() const { return c_; }
 
   // crop_ctx, full_ctx: (B*T, L, context_dim) ViT tokens of the crops and the full frames, row
@@ -33,12 +35,6 @@ class DecoderRef {
     Norm norm;
     Linear q;    // (inner, D), no bias
     Linear out;  // (D, inner)
-  };
-  // The to_kv weights (2*inner, context) of one kind of cross-attention, every block's
-  // stacked: block d's keys then values are rows d*2*inner ..; the context is the same for
-  // all blocks, so one product per window gives every block its keys and values.
-  struct StackedKv {
-    FloatBuffer w;  // (depth*2*inner, context)
   };
   struct FeedForward {
     Norm norm;
@@ -64,7 +60,11 @@ class DecoderRef {
   std::vector<float> tok_emb_;   // (D): the embedding of the zero token, for the tap
   std::vector<float> pe_;        // (pos_table_len, D) frame encoding from the checkpoint
   std::vector<Block> blocks_;
-  StackedKv ca_kv_, global_kv_;
+  // The to_kv weights (2*inner, context) of one kind of cross-attention, every block's
+  // stacked, (depth*2*inner, context): block d's keys then values are rows d*2*inner ..; the
+  // context is the same for all blocks, so one product per window gives every block its keys
+  // and values.
+  Linear ca_kv_, global_kv_;
   mutable FloatBuffer kv_crop_, kv_full_;  // kept between windows (first touch is slow)
 };
 

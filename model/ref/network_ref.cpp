@@ -35,8 +35,8 @@ ModelConfig validated(const ModelConfig& c) {
 
 }  // namespace
 
-RefNetwork::RefNetwork(const Weights& w)
-    : c_(validated(w.config)), vit_(w), dec_(w), heads_(w) {}
+RefNetwork::RefNetwork(const Weights& w, bool bf16)
+    : c_(validated(w.config)), bf16_(bf16), vit_(w, bf16), dec_(w, bf16), heads_(w) {}
 
 NetOutputs RefNetwork::run(const WindowInput& in, bool want_features, const Tap* t) const {
   check_window(c_, in);

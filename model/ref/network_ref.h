@@ -15,7 +15,10 @@ namespace haptic::ref {
 
 class RefNetwork {
  public:
-  explicit RefNetwork(const Weights& w);
+  // bf16: the ViT's and the decoder's matrix products in bf16 with float32 sums (gemm_bf16.h),
+  // their weights converted once here; the heads, norms, attention and residuals in float32.
+  explicit RefNetwork(const Weights& w, bool bf16 = false);
+  bool bf16() const { return bf16_; }
   const ModelConfig& config() const { return c_; }
 
   // One window of B clips × T frames. The crops and the full frames go through the shared ViT
@@ -25,6 +28,7 @@ class RefNetwork {
 
  private:
   ModelConfig c_;
+  bool bf16_;
   VitRef vit_;
   DecoderRef dec_;
   HeadsRef heads_;

@@ -28,25 +28,33 @@ float* scratch(size_t n) {
   return reinterpret_cast<float*>((p + 63) & ~uintptr_t{63});
 }
 
-void linear(const float* X, const float* W, const float* b, float* Y, int M, int N, int K, Act act,
-            const float* R) {
+void linear_with(GemmCall gemm, const void* ctx, const float* X, const float* b, float* Y, int M,
+                 int N, int K, Act act, const float* R) {
   if (M <= 0 || N <= 0) return;
   if (act == Act::None && (R || b)) {
     // Residual and bias first, then the product accumulates onto them: one pass, no temporary,
     // and Y may alias R.
     ref_kernels().seed_residual(Y, R, b, M, N);
-    gemm_nt(X, K, W, K, Y, N, M, N, K, 1.f);
+    gemm(ctx, X, Y, M, N, K, 1.f);
     return;
   }
   if (R == Y && R) {
     // GELU before the residual needs the product apart from R.
     float* g = scratch(size_t(M) * N);
-    gemm_nt(X, K, W, K, g, N, M, N, K, 0.f);
+    gemm(ctx, X, g, M, N, K, 0.f);
     ref_kernels().add_bias_gelu(g, b, Y, M, N);
     return;
   }
-  gemm_nt(X, K, W, K, Y, N, M, N, K, 0.f);
+  gemm(ctx, X, Y, M, N, K, 0.f);
   if (b || act != Act::None || R) ref_kernels().bias_act_residual(Y, b, M, N, act, R);
+}
+
+void linear(const float* X, const float* W, const float* b, float* Y, int M, int N, int K, Act act,
+            const float* R) {
+  const GemmCall f32 = [](const void* w, const float* x, float* y, int m, int n, int k, float beta) {
+    gemm_nt(x, k, static_cast<const float*>(w), k, y, n, m, n, k, beta);
+  };
+  linear_with(f32, W, X, b, Y, M, N, K, act, R);
 }
 
 void linear_f16w(const float* X, const uint16_t* W, const float* b, float* Y, int M, int N, int K,

@@ -13,6 +13,12 @@ enum class Act { None, Gelu };  // Gelu: exact erf form, 0.5 x (1 + erf(x / sqrt
 void linear(const float* X, const float* W, const float* b, float* Y, int M, int N, int K,
             Act act = Act::None, const float* R = nullptr);
 
+// The same around another product: gemm(ctx, X, Y, beta) computes Y (M,N) = X·Wᵀ + beta·Y with
+// leading dimensions K and N (the bf16 path's, model/ref/linear_layer.h).
+using GemmCall = void (*)(const void* ctx, const float* X, float* Y, int M, int N, int K, float beta);
+void linear_with(GemmCall gemm, const void* ctx, const float* X, const float* b, float* Y, int M,
+                 int N, int K, Act act = Act::None, const float* R = nullptr);
+
 // The same with W stored as IEEE half (uint16 bits); accumulation in float32.
 void linear_f16w(const float* X, const uint16_t* W, const float* b, float* Y, int M, int N, int K,
                  Act act = Act::None, const float* R = nullptr);

@@ -1,16 +1,21 @@
 #pragma once
-// Weights of the CPU path, converted to float32 once when a network is prepared.
+// Weights of the CPU path, converted to float32 once when a network is prepared (and the
+// matrix products' to bf16 on the bf16 path, model/ref/linear_layer.h).
 #include "model/io/huge_pages.h"
 #include "model/io/weights.h"
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
 namespace haptic::ref {
 
+class Bf16Weight;
+
 struct Linear {
-  FloatBuffer w;  // (out, in), as PyTorch stores it
+  FloatBuffer w;  // (out, in), as PyTorch stores it; empty once converted to bf16
+  std::shared_ptr<const Bf16Weight> bf16;  // the bf16 path's weight (linear_layer.h), or null
   std::vector<float> b;  // (out) or empty
   int out = 0, in = 0;
   const float* bias() const { return b.empty() ? nullptr : b.data(); }

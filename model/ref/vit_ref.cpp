@@ -1,12 +1,13 @@
 #include "model/ref/vit_ref.h"
 
+#include "model/ref/linear_layer.h"
 #include "model/ref/ops_ref.h"
 
 #include <cmath>
 
 namespace haptic::ref {
 
-VitRef::VitRef(const Weights& w) : c_(w.config.vit), image_w_(w.config.image_size) {
+VitRef::VitRef(const Weights& w, bool bf16) : c_(w.config.vit), image_w_(w.config.image_size) {
   const int C = c_.embed_dim, L = c_.tokens(), p = c_.patch;
   patch_w_ = take(w, "backbone.patch_embed.proj.weight", {C, 3, p, p});
   patch_b_ = take(w, "backbone.patch_embed.proj.bias", {C});
@@ -25,6 +26,11 @@ VitRef::VitRef(const Weights& w) : c_(w.config.vit), image_w_(w.config.image_siz
     b.proj = take_linear(w, k + ".attn.proj", C, C, true);
     b.fc1 = take_linear(w, k + ".mlp.fc1", c_.mlp_dim, C, true);
     b.fc2 = take_linear(w, k + ".mlp.fc2", C, c_.mlp_dim, true);
+    if (bf16) {
+      // Packed for a video window's rows: both image sets of 8 frames.
+      const int rows = 2 * 8 * L;
+      for (Linear* l : {&b.qkv, &b.proj, &b.fc1, &b.fc2}) to_bf16(*l, rows);
+    }
   }
   last_norm_ = take_norm(w, "backbone.last_norm", C);
 }
@@ -50,15 +56,14 @@ const FloatBuffer& VitRef::run(const float* images, int n, const Tap* t) const {
   for (size_t d = 0; d < blocks_.size(); ++d) {
     const Block& b = blocks_[d];
     layernorm(x, b.norm1.g.data(), b.norm1.b.data(), h, M, C, c_.ln_eps);
-    linear(h, b.qkv.w.data(), b.qkv.bias(), qkv, M, 3 * C, C);
+    apply(b.qkv, h, qkv, M);
     // [q | k | v] side by side in each row; head h uses channels h*dh .. of each third.
     attention(qkv, 3 * C, qkv + C, 3 * C, qkv + 2 * C, 3 * C, att, C,
               n, H, L, L, dh, scale);
-    linear(att, b.proj.w.data(), b.proj.bias(), x, M, C, C, Act::None, x);
+    apply(b.proj, att, x, M, Act::None, x);
     layernorm(x, b.norm2.g.data(), b.norm2.b.data(), h, M, C, c_.ln_eps);
-    linear(h, b.fc1.w.data(), b.fc1.bias(), mlp, M, c_.mlp_dim, C, Act::Gelu);
-    linear(mlp, b.fc2.w.data(), b.fc2.bias(), x, M, C, c_.mlp_dim, Act::None,
-           x);
+    apply(b.fc1, h, mlp, M, Act::Gelu);
+    apply(b.fc2, mlp, x, M, Act::None, x);
     if (d == 0) tap(t, "block0", x, size_t(M) * C);
   }
   layernorm(x, last_norm_.g.data(), last_norm_.b.data(), h, M, C, c_.ln_eps);

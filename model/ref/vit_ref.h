@@ -12,7 +12,9 @@ namespace haptic::ref {
 
 class VitRef {
  public:
-  explicit VitRef(const Weights& w);
+  // bf16: the blocks' four products in bf16 (gemm_bf16.h); the patch embedding, norms,
+  // attention's own products and everything else stay float32.
+  explicit VitRef(const Weights& w, bool bf16 = false);
   const VitConfig& config() const { return c_; }
 
   // `images` (n, 3, image_size, image_size) normalised, full width: the slice happens here.
