@@ -123,7 +123,13 @@ const Command kBatch("batch", [](CLI::App& app) {
     bo.run.summary_extra["hand_model"] = m.mano.source;
     bo.run.summary_extra["backend"] = r.backend;
     bo.run.summary_extra["backend_choice"] = r.backend_why;
-    bo.model_fingerprint = {{"weights_fnv1a64", weights_hash}, {"hand_model", m.mano.source}, {"f16", r.f16}};
+    bo.run.summary_extra["precision"] = r.precision;
+    bo.run.summary_extra["precision_choice"] = r.precision_why;
+    // "f16" as before --precision existed, so that earlier batches still resume; bf16 numbers
+    // differ from both, so it gets its own key.
+    bo.model_fingerprint = {{"weights_fnv1a64", weights_hash}, {"hand_model", m.mano.source},
+                            {"f16", r.precision == "f16"}};
+    if (r.precision == "bf16") bo.model_fingerprint["bf16"] = true;
 
     // The hand tracker, only when some video comes without boxes.
     std::unique_ptr<detect::InputDetector> detector;
@@ -139,7 +145,7 @@ const Command kBatch("batch", [](CLI::App& app) {
     ctx.shard = shard;
     ctx.jobs = bo.jobs;
     ctx.max_clips = bo.max_clips;
-    ctx.extra = {{"weights", bo.run.summary_extra["weights"]}, {"hand_model", m.mano.source}, {"backend", r.backend}};
+    ctx.extra = {{"weights", bo.run.summary_extra["weights"]}, {"hand_model", m.mano.source}, {"backend", r.backend}, {"precision", r.precision}};
     const std::string summary = write_batch_reports(res, ctx);
     if (!r.quiet) {
       std::fputs(describe_summary(batch_summary(res, ctx)).c_str(), stderr);

@@ -62,6 +62,8 @@ const Command kDemo("demo", [](CLI::App& app) {
     opts.summary_extra["hand_model"] = m.mano.source;
     opts.summary_extra["backend"] = cli.backend;
     opts.summary_extra["backend_choice"] = cli.backend_why;
+    opts.summary_extra["precision"] = cli.precision;
+    opts.summary_extra["precision_choice"] = cli.precision_why;
     opts.summary_extra["demo"] = true;
     RunResult r = run_video(opts, *m.net, m.mano, &folder);
     std::printf("demo: %lld frames, %zu tracks on %s (%s); %.2f frames/s end to end, network %.2f frames/s\n",

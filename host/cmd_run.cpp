@@ -76,6 +76,8 @@ const Command kRun("run", [](CLI::App& app) {
     opts.summary_extra["hand_model"] = m.mano.source;
     opts.summary_extra["backend"] = o->backend;
     opts.summary_extra["backend_choice"] = o->backend_why;
+    opts.summary_extra["precision"] = o->precision;
+    opts.summary_extra["precision_choice"] = o->precision_why;
     RunResult r;
     try {
       r = run_video(opts, *m.net, m.mano, &folder);

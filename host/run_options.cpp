@@ -3,6 +3,7 @@
 #include "host/backend_choice.h"
 #include "host/cli_checks.h"
 #include "host/file_hash.h"
+#include "host/precision_choice.h"
 #include "model/mano/mano_model.h"
 
 #include <cerrno>
@@ -99,7 +100,7 @@ void add_run_options(CLI::App& c, RunCli& o, bool inputs) {
   c.add_flag("--skip-bad-images", o.skip_bad_images, "an image of a --video folder that does not decode (or a JPEG "
                                                       "cut short) becomes an invalid frame instead of an error "
                                                       "(default: stop, naming the file)");
-  c.add_flag("--f16", o.f16, "round float32 weights to fp16 on the device (halves device memory; default off)");
+  add_precision_options(c, o.precision);
   c.add_flag("--no-videos", o.no_videos, "skip overlay.mp4, <track>_side.mp4 and <track>_world_side.mp4 (default: write them)");
   c.add_flag("-q,--quiet", o.quiet, "no progress or notes on stderr (default: progress for every stage)");
   c.footer(kRunFooter);
@@ -138,9 +139,11 @@ RunOptions to_run_options(const RunCli& o) {
 }
 
 void resolve_run_backend(RunCli& o) {
-  if (o.backend != "auto" && !o.backend_why.empty()) return;
-  const BackendChoice c = resolve_backend(o.backend, o.device, o.quiet);
-  o.backend_why = c.why;
+  if (o.backend == "auto" || o.backend_why.empty()) {
+    const BackendChoice c = resolve_backend(o.backend, o.device, o.quiet);
+    o.backend_why = c.why;
+  }
+  check_precision_backend(o.precision, o.backend);
 }
 
 LoadedModel load_model(RunCli& o) {
@@ -161,7 +164,9 @@ LoadedModel load_model(RunCli& o) {
   NetworkOptions no;
   no.backend = parse_backend(o.backend);
   if (o.device >= 0) no.device.device_index = uint32_t(o.device);
-  no.f16_weights = o.f16;
+  if (o.precision == "auto" || o.precision_why.empty())
+    o.precision_why = resolve_precision(o.precision, o.backend, weights.config, o.quiet).why;
+  no.precision = parse_precision(o.precision);
   m.net = make_network(weights, no, &m.mano);
   m.weights_hash = hash.get();
   return m;

@@ -17,13 +17,16 @@ struct RunCli {
   std::string video, boxes, weights, mano, out;
   std::string backend = "auto", uplift = "haptic", smoothing = "official";
   std::string backend_why;  // set by resolve_backend (host/backend_choice.h)
+  // --precision (and --f16): f32, f16, bf16 or auto; load_model replaces auto by the choice and
+  // sets precision_why (host/precision_choice.h).
+  std::string precision = "f32", precision_why;
   std::optional<float> fx, fy, cx, cy;
   float box_scale = 1.f;
   double min_track_frames = kMinTrackFrames;  // --min-track-frames
   std::optional<int> window;
   int device = -1;
   int video_size = 1280;
-  bool quiet = false, no_videos = false, f16 = false, force = false, skip_bad_images = false;
+  bool quiet = false, no_videos = false, force = false, skip_bad_images = false;
   detect::DetectCli detector;  // without --boxes: the hand tracker's options
   // --camera-poses* and --camera-motion (run; batch has --camera-motion and the manifest's
   // camera fields): the world frame of the outputs.
@@ -46,7 +49,8 @@ void add_camera_motion_option(CLI::App& c, CameraCli& o, const std::string& lead
 RunOptions to_run_options(const RunCli& o);
 
 // Replaces o.backend "auto" by the choice for this machine and says why on stderr (unless
-// quiet); call before anything touches Vulkan. load_model calls it too.
+// quiet), and refuses a --precision that backend does not implement; call before anything
+// touches Vulkan. load_model calls it too.
 void resolve_run_backend(RunCli& o);
 
 // The file's weights are not kept: the network holds its own copy (float32 on the CPU path, the

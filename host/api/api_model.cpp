@@ -72,7 +72,11 @@ Model::Model(const ModelOptions& o) : impl_(std::make_unique<Impl>()) {
       throw InputError("--backend " + o.backend + ": expected auto, vulkan or cpu");
     c.backend = o.backend;
     c.device = o.device;
-    c.f16 = o.f16;
+    if (o.f16 && o.precision != "f32" && o.precision != "f16")
+      throw InputError("f16 and precision '" + o.precision + "': f16 is precision 'f16'; give one of them");
+    if (o.precision != "f32" && o.precision != "f16" && o.precision != "bf16" && o.precision != "auto")
+      throw InputError("--precision " + o.precision + ": expected f32, f16, bf16 or auto");
+    c.precision = o.f16 ? "f16" : o.precision;
     c.quiet = true;
     impl_->m = haptic::load_model(c);
     return 0;
@@ -84,6 +88,8 @@ Model::Model(Model&&) noexcept = default;
 Model& Model::operator=(Model&&) noexcept = default;
 
 const std::string& Model::backend() const { return impl_->cli.backend; }
+const std::string& Model::precision() const { return impl_->cli.precision; }
+const std::string& Model::precision_choice() const { return impl_->cli.precision_why; }
 std::string Model::device_name() const { return impl_->m.net->device_name(); }
 const std::string& Model::weights_hash() const { return impl_->m.weights_hash; }
 int Model::num_frames() const { return impl_->m.net->config().dec.num_frames; }

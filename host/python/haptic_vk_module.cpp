@@ -344,13 +344,15 @@ py::list devices(std::optional<int> device) {
 }
 
 std::unique_ptr<haptic_vk::Model> make_model(const py::object& weights, const py::object& mano_file,
-                                             const std::string& backend, std::optional<int> device, bool f16) {
+                                             const std::string& backend, std::optional<int> device, bool f16,
+                                             const std::string& precision) {
   haptic_vk::ModelOptions o;
   o.weights = fspath(weights);
   if (!mano_file.is_none()) o.mano = fspath(mano_file);
   o.backend = backend;
   o.device = device.value_or(-1);
   o.f16 = f16;
+  o.precision = precision;
   py::gil_scoped_release release;
   return std::make_unique<haptic_vk::Model>(o);
 }
@@ -372,10 +374,13 @@ PYBIND11_MODULE(haptic_vk, m) {
 
   py::class_<haptic_vk::Model>(m, "Model", "A HaPTIC network and hand model, loaded once.")
       .def(py::init(&make_model), "weights"_a, "mano"_a = py::none(), "backend"_a = "auto",
-           "device"_a = py::none(), "f16"_a = false,
+           "device"_a = py::none(), "f16"_a = false, "precision"_a = "f32",
            "Loads the weights (.safetensors of `haptic convert`) and the hand model (mano: a MANO "
-           "file; None: the weights' own) on backend 'auto', 'vulkan' or 'cpu'.")
+           "file; None: the weights' own) on backend 'auto', 'vulkan' or 'cpu'; precision 'f32', "
+           "'f16' (Vulkan), 'bf16' (cpu) or 'auto' as `--precision` (f16=True: precision 'f16').")
       .def_property_readonly("backend", &haptic_vk::Model::backend)
+      .def_property_readonly("precision", &haptic_vk::Model::precision)
+      .def_property_readonly("precision_choice", &haptic_vk::Model::precision_choice)
       .def_property_readonly("device_name", &haptic_vk::Model::device_name)
       .def_property_readonly("weights_hash", &haptic_vk::Model::weights_hash)
       .def_property_readonly("num_frames", &haptic_vk::Model::num_frames)

@@ -315,3 +315,27 @@ if __name__ == "__main__":
         print(f"FAIL: {MODULE} is not built (cmake --build build --target haptic_vk_py)")
         sys.exit(1)
     sys.exit(pytest.main([__file__, "-v", "-p", "no:cacheprovider"]))
+
+
+def test_precision(hv, demo, model_cpu):
+    """precision= is `--precision`: bf16 on the CPU path differs from f32 (it is really bf16) by
+    about bf16's rounding (2^-9 of a value; measured ~3e-3 of token_out's range on the random demo
+    model, bar 5 %), f16 on the CPU path and f16 with another precision are refused with the
+    program's message, and the choice is readable."""
+    assert model_cpu.precision == "f32" and "f32" in model_cpu.precision_choice
+    bf = hv.Model(demo["weights"], backend="cpu", precision="bf16")
+    assert bf.precision == "bf16" and "bf16" in bf.device_name, (bf.precision, bf.device_name)
+    rng = np.random.default_rng(5)
+    img = rng.standard_normal((1, 2, 3, 256, 256)).astype(np.float32)
+    orig = rng.standard_normal((1, 2, 3, 256, 256)).astype(np.float32)
+    a, b = model_cpu.forward(img, orig)["token_out"], bf.forward(img, orig)["token_out"]
+    rel = float(np.abs(a - b).max() / (a.max() - a.min()))
+    assert 1e-4 < rel < 0.05, f"bf16 token_out off f32 by {rel:.2e} of the range"
+    with pytest.raises(ValueError, match="the CPU path has no fp16"):
+        hv.Model(demo["weights"], backend="cpu", f16=True)
+    with pytest.raises(ValueError, match="f16 is precision 'f16'"):
+        hv.Model(demo["weights"], backend="cpu", f16=True, precision="bf16")
+    with pytest.raises(ValueError, match="expected f32, f16, bf16 or auto"):
+        hv.Model(demo["weights"], backend="cpu", precision="fp8")
+    auto = hv.Model(demo["weights"], backend="cpu", precision="auto")
+    assert auto.precision in ("f32", "bf16") and auto.precision_choice.startswith("auto:"), auto.precision_choice

@@ -398,6 +398,40 @@ def big_video_case(haptic, tmp, video, boxes, weights, bj):
     check(len(diffs) == FRAMES and max(diffs) < 6, f"bounded and full-size overlays agree: {max(diffs or [99]):.2f}")
 
 
+def precision_case(haptic, tmp, args):
+    """--precision (and --f16, its alias) on `haptic run`: a precision the backend lacks is one
+    error before anything runs; bf16 on the CPU path runs, is recorded in summary.json and moves
+    the joints by about bf16's rounding; auto records its choice and why."""
+    expect_refused("f16 on the cpu path", args() + ["--precision", "f16"], tmp, "the CPU path has no fp16")
+    expect_refused("--f16 on the cpu path", args() + ["--f16"], tmp, "the CPU path has no fp16")
+    expect_refused("--f16 with --precision", args() + ["--f16", "--precision", "bf16"], tmp, "--f16")
+    expect_refused("unknown precision", args() + ["--precision", "fp8"], tmp, "fp8")
+    summaries, joints = {}, {}
+    for p in ("f32", "bf16", "auto"):
+        out = os.path.join(tmp, "prec_" + p)
+        r = run(args() + ["--precision", p, "--out", out])
+        check(r.returncode == 0, f"--precision {p} --backend cpu runs ({r.stderr.strip()[-300:]})")
+        if r.returncode != 0:
+            return
+        if p == "auto":
+            check("haptic: precision " in r.stderr, f"auto prints its choice ({r.stderr.strip()[-300:]})")
+        summaries[p] = json.load(open(os.path.join(out, "summary.json")))
+        tracks = sorted(f for f in os.listdir(out) if f.endswith(".npz"))
+        joints[p] = np.concatenate([np.load(os.path.join(out, t))["joints"].ravel() for t in tracks])
+    for p in ("f32", "bf16"):
+        s = summaries[p]
+        check(s.get("precision") == p and ("--precision " + p) in s.get("precision_choice", ""),
+              f"summary.json records --precision {p} ({s.get('precision')}, {s.get('precision_choice')})")
+    a = summaries["auto"]
+    check(a.get("precision") in ("f32", "bf16") and a.get("precision_choice", "").startswith("auto:"),
+          f"summary.json records auto's choice and why ({a.get('precision')}, {a.get('precision_choice')})")
+    # bf16 rounds each product's operands to 8 significant bits (2^-9 relative): the joints move,
+    # by far less than a hand (the demo's random model: ~1 mm measured; 1 cm is the bar here).
+    d = float(np.nanmax(np.abs(joints["bf16"] - joints["f32"])))
+    print(f"  run --precision bf16 vs f32: joints max difference {d * 1000:.3f} mm")
+    check(0 < d < 0.01, f"bf16 joints differ from f32 by 0 < {d:.2e} m < 1 cm")
+
+
 def main():
     haptic = os.environ.get("HAPTIC_BIN")
     if not haptic or not os.path.exists(haptic):
@@ -476,6 +510,7 @@ def main():
         nh = os.path.join(tmp, "no_hand.safetensors")
         safetensors_file.write(nh, no_hand, meta)
         expect_refused("no hand model", args(weights=nh), tmp, "--mano")
+        precision_case(haptic, tmp, args)
         issue15(haptic, tmp, video, boxes, weights, bj)
         big_video_case(haptic, tmp, video, boxes, weights, bj)
     finally:

@@ -86,7 +86,10 @@ struct ModelOptions {
   std::string mano;              // hand model file; empty: the weights' own mano.* tensors
   std::string backend = "auto";  // "auto", "vulkan" or "cpu"
   int device = -1;               // Vulkan device index; -1: the best by type
-  bool f16 = false;              // fp16 weights on the device
+  // The matrix products' arithmetic, as `--precision`: "f32", "f16" (Vulkan's fp16 weights),
+  // "bf16" (the CPU path's bf16 products) or "auto"; a backend that lacks it is an InputError.
+  std::string precision = "f32";
+  bool f16 = false;              // the same as precision "f16" (with another precision: an error)
 };
 
 // The hand tracker (MediaPipe Hands) options, as `haptic detect` / `haptic run` take them.
@@ -138,6 +141,8 @@ class Model {
   Model& operator=(Model&&) noexcept;
 
   const std::string& backend() const;  // "vulkan" or "cpu" (auto resolved)
+  const std::string& precision() const;         // "f32", "f16" or "bf16" (auto resolved)
+  const std::string& precision_choice() const;  // why, as summary.json's precision_choice
   std::string device_name() const;
   const std::string& weights_hash() const;  // FNV-1a 64 of the weight file, hex
   int num_frames() const;                   // the default window T of the weights
