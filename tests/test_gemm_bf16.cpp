@@ -1,7 +1,8 @@
 // The CPU path's bf16 product (model/ref/gemm_bf16.h): its rounding, both ways of computing it
 // (oneDNN's bf16 matmul on packed weights, and the emulation on the float32 GEMM) against a
-// double-precision product of the same bf16 numbers, and which way a machine takes. Both ways
-// run on every machine: oneDNN without native bf16 takes its reference kernels (slow, correct).
+// double-precision product of the same bf16 numbers, and which way a machine takes. The
+// emulation runs on every machine; oneDNN where it has a bf16 matmul (AVX-512, with or without
+// bf16 units: oneDNN 2.6 has none below AVX-512, e.g. on the AVX2 EPYCs).
 #include "model/ref/bf16.h"
 #include "model/ref/bf16_probe.h"
 #include "model/ref/gemm_bf16.h"
@@ -36,14 +37,18 @@ TEST(Bf16, RoundsToNearestTiesToEven) {
 }
 
 TEST(Bf16, WayPerMachine) {
-  EXPECT_EQ(ref::choose_bf16_gemm(nullptr, ref::CpuBf16::None), Bf16Gemm::Emulated);
-  EXPECT_EQ(ref::choose_bf16_gemm(nullptr, ref::CpuBf16::Avx512Bf16), Bf16Gemm::OneDnn);
-  EXPECT_EQ(ref::choose_bf16_gemm("auto", ref::CpuBf16::AmxBf16), Bf16Gemm::OneDnn);
-  EXPECT_EQ(ref::choose_bf16_gemm("emulated", ref::CpuBf16::AmxBf16), Bf16Gemm::Emulated);
-  EXPECT_EQ(ref::choose_bf16_gemm("onednn", ref::CpuBf16::None), Bf16Gemm::OneDnn);
-  EXPECT_NE(test::error_of([] { ref::choose_bf16_gemm("amx", ref::CpuBf16::None); }).find("HAPTIC_BF16_GEMM"),
+  EXPECT_EQ(ref::choose_bf16_gemm(nullptr, ref::CpuBf16::None, true), Bf16Gemm::Emulated);
+  EXPECT_EQ(ref::choose_bf16_gemm(nullptr, ref::CpuBf16::Avx512Bf16, true), Bf16Gemm::OneDnn);
+  EXPECT_EQ(ref::choose_bf16_gemm(nullptr, ref::CpuBf16::Avx512Bf16, false), Bf16Gemm::Emulated);
+  EXPECT_EQ(ref::choose_bf16_gemm("auto", ref::CpuBf16::AmxBf16, true), Bf16Gemm::OneDnn);
+  EXPECT_EQ(ref::choose_bf16_gemm("emulated", ref::CpuBf16::AmxBf16, true), Bf16Gemm::Emulated);
+  EXPECT_EQ(ref::choose_bf16_gemm("onednn", ref::CpuBf16::None, true), Bf16Gemm::OneDnn);
+  EXPECT_NE(test::error_of([] { ref::choose_bf16_gemm("onednn", ref::CpuBf16::None, false); }).find("use emulated"),
             std::string::npos);
-  std::printf("  this CPU's bf16 units: %s; way: %s\n", ref::bf16_unit_name(ref::cpu_native_bf16()).c_str(),
+  EXPECT_NE(test::error_of([] { ref::choose_bf16_gemm("amx", ref::CpuBf16::None, true); }).find("HAPTIC_BF16_GEMM"),
+            std::string::npos);
+  std::printf("  this CPU's bf16 units: %s; oneDNN bf16 matmul: %s; way: %s\n",
+              ref::bf16_unit_name(ref::cpu_native_bf16()).c_str(), ref::onednn_bf16_supported() ? "yes" : "no",
               ref::bf16_gemm_name(ref::bf16_gemm()));
 }
 
@@ -78,6 +83,7 @@ TEST(Bf16, BothWaysMatchDoubleOfTheBf16Inputs) {
         exact_f32[size_t(m) * c.N + n] = f;
       }
     for (Bf16Gemm way : {Bf16Gemm::OneDnn, Bf16Gemm::Emulated}) {
+      if (way == Bf16Gemm::OneDnn && !ref::onednn_bf16_supported()) continue;  // printed above
       SCOPED_TRACE(std::string(ref::bf16_gemm_name(way)) + " " + std::to_string(c.M) + "x" +
                    std::to_string(c.N) + "x" + std::to_string(c.K));
       const ref::Bf16Weight wb(w.data(), c.N, c.K, c.hint, way);

@@ -2,7 +2,8 @@
 // against the official float32 implementation's outputs (tests/fixtures/tiny_io.npz) and against
 // our own float32 path, for the three fixture windows (1x8, image mode 1x1, 2 clips of 4).
 // ctest runs it once per way of computing the bf16 products (HAPTIC_BF16_GEMM=onednn|emulated,
-// tests/CMakeLists.txt), so both are held to the same bars on every machine.
+// tests/CMakeLists.txt), so both are held to the same bars; the onednn row skips as "not
+// supported" where oneDNN has no bf16 matmul (below AVX-512: the AVX2 EPYCs).
 //
 // Bars (issue 25), as a fraction of the official output's range (max - min over the window):
 //   pred_cam_t, full_cam_t within 2 %, token_out within 5 %. Measured on the AVX512-BF16
@@ -15,6 +16,8 @@
 //   (test_network_fixture), i.e. a run that silently computed float32 differs by < 1e-5; real
 //   bf16 moves token_out by ~u (measured 2.7e-3 of the range).
 #include "model/io/npz.h"
+#include "model/io/random_weights.h"
+#include "model/mano/synthetic_hand.h"
 #include "model/io/weights.h"
 #include "model/network.h"
 #include "model/ref/gemm_bf16.h"
@@ -22,6 +25,7 @@
 #include "tests/testutil.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -51,6 +55,11 @@ Shared& shared() {
     const std::string ckpt = test::fixture("tiny.ckpt"), io = test::fixture("tiny_io.npz");
     if (ckpt.empty() || io.empty())
       throw std::runtime_error("fixtures tiny.ckpt / tiny_io.npz missing from HAPTIC_FIXTURES");
+    const char* way = std::getenv("HAPTIC_BF16_GEMM");
+    if (way && std::string(way) == "onednn" && !ref::onednn_bf16_supported()) {
+      r.skip = "HAPTIC_BF16_GEMM=onednn not supported: this oneDNN has no bf16 matmul on this CPU";
+      return r;
+    }
     const char* src = std::getenv("HAPTIC_SOURCE");
     const fs::path root = src && *src ? fs::path(src) : fs::path(__FILE__).parent_path().parent_path();
     if (std::system("/usr/bin/python3 -c 'import torch, numpy' >/dev/null 2>&1") != 0) {
@@ -190,6 +199,55 @@ TEST(CpuBf16, UnimplementedPrecisionsAreRefused) {
   EXPECT_EQ(test::error_of([] { check_precision(Backend::Vulkan, Precision::F16); }), "<no InputError>");
   EXPECT_EQ(parse_precision("bf16"), Precision::Bf16);
   EXPECT_NE(test::error_of([] { parse_precision("fp8"); }).find("expected f32, f16 or bf16"), std::string::npos);
+}
+
+// The released-size model (ViT-H + decoder) on random weights: f32 against bf16, one video
+// window, cold (first window: GEMM table, oneDNN kernels) and steady; the outputs' differences
+// and the joints' in mm. Minutes on 2 cores and ~7 GB: run by hand for the note,
+//   test_network_bf16 --gtest_also_run_disabled_tests --gtest_filter='*Released*'
+TEST(CpuBf16, DISABLED_ReleasedSizeSpeedAndError) {
+  const ModelConfig c = ModelConfig{};
+  const Weights w = random_weights(c, 7);
+  // The synthetic MANO-structured hand (SPEC §6) for joints and vertices in metres.
+  const std::optional<ManoModel> mano = mano_from_arrays(make_synthetic_hand(3), "mano.", "synthetic hand");
+  WindowInput in;
+  in.B = 1;
+  in.T = 8;
+  in.img = test::random_floats(size_t(in.T) * 3 * c.image_size * c.image_size, 11);
+  in.orig_img = test::random_floats(in.img.size(), 12);
+  using sec = std::chrono::duration<double>;
+  auto timed = [&](Network& n, NetOutputs& o) {
+    const auto t0 = std::chrono::steady_clock::now();
+    o = n.run(in, false);
+    return sec(std::chrono::steady_clock::now() - t0).count();
+  };
+  NetworkOptions o;
+  o.backend = Backend::Cpu;
+  NetOutputs f, b;
+  auto t0 = std::chrono::steady_clock::now();
+  auto f32 = make_network(w, o, mano ? &*mano : nullptr);
+  const double load_f32 = sec(std::chrono::steady_clock::now() - t0).count();
+  const double f32_cold = timed(*f32, f), f32_steady = timed(*f32, f);
+  f32.reset();
+  o.precision = Precision::Bf16;
+  t0 = std::chrono::steady_clock::now();
+  auto bf16 = make_network(w, o, mano ? &*mano : nullptr);
+  const double load_bf16 = sec(std::chrono::steady_clock::now() - t0).count();
+  const double bf16_cold = timed(*bf16, b), bf16_steady = timed(*bf16, b);
+  std::printf("  released size, 1x8 window, %s: load f32 %.1f s, bf16 %.1f s; window f32 %.1f s cold, %.1f s "
+              "steady; bf16 %.1f s cold, %.1f s steady (%.2fx, %.2fx)\n",
+              bf16->device_name().c_str(), load_f32, load_bf16, f32_cold, f32_steady, bf16_cold, bf16_steady,
+              f32_cold / bf16_cold, f32_steady / bf16_steady);
+  auto rel = [](const std::vector<float>& x, const std::vector<float>& y) {
+    const auto [lo, hi] = std::minmax_element(x.begin(), x.end());
+    return test::max_abs_diff(x, y) / (*hi - *lo);
+  };
+  std::printf("  bf16 - f32 of the f32 range: token_out %.2e, pred_cam_t %.2e, full_cam_t %.2e\n",
+              rel(f.token_out, b.token_out), rel(f.pred_cam_t, b.pred_cam_t), rel(f.full_cam_t, b.full_cam_t));
+  if (!f.pred_keypoints_3d.empty())
+    std::printf("  joints bf16 - f32: max %.3f mm; vertices %.3f mm\n",
+                1000 * test::max_abs_diff(f.pred_keypoints_3d, b.pred_keypoints_3d),
+                1000 * test::max_abs_diff(f.pred_vertices, b.pred_vertices));
 }
 
 }  // namespace

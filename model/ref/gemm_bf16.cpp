@@ -12,18 +12,22 @@ namespace haptic::ref {
 
 const char* bf16_gemm_name(Bf16Gemm g) { return g == Bf16Gemm::OneDnn ? "onednn" : "emulated"; }
 
-Bf16Gemm choose_bf16_gemm(const char* forced, CpuBf16 native) {
+Bf16Gemm choose_bf16_gemm(const char* forced, CpuBf16 native, bool onednn_ok) {
   if (forced && *forced && std::string(forced) != "auto") {
     const std::string f = forced;
-    if (f == "onednn") return Bf16Gemm::OneDnn;
     if (f == "emulated") return Bf16Gemm::Emulated;
-    throw InputError("HAPTIC_BF16_GEMM='" + f + "': expected auto, onednn or emulated");
+    if (f != "onednn") throw InputError("HAPTIC_BF16_GEMM='" + f + "': expected auto, onednn or emulated");
+    if (!onednn_ok)
+      throw InputError("HAPTIC_BF16_GEMM=onednn: this oneDNN has no bf16 matmul on this CPU (oneDNN 2.6 "
+                       "needs AVX-512); use emulated");
+    return Bf16Gemm::OneDnn;
   }
-  return native == CpuBf16::None ? Bf16Gemm::Emulated : Bf16Gemm::OneDnn;
+  return native != CpuBf16::None && onednn_ok ? Bf16Gemm::OneDnn : Bf16Gemm::Emulated;
 }
 
 Bf16Gemm bf16_gemm() {
-  static const Bf16Gemm g = choose_bf16_gemm(std::getenv("HAPTIC_BF16_GEMM"), cpu_native_bf16());
+  static const Bf16Gemm g = choose_bf16_gemm(std::getenv("HAPTIC_BF16_GEMM"), cpu_native_bf16(),
+                                             onednn_bf16_supported());
   return g;
 }
 

@@ -4,8 +4,8 @@
 // chosen once per process:
 //   - onednn: oneDNN's bf16 matmul, the weights converted and packed once at load in the
 //     layout its kernels want (format_tag::any, reordered from plain bf16). Taken where the CPU
-//     has native bf16 (cpu_native_bf16()); elsewhere oneDNN runs its reference kernel (correct,
-//     very slow).
+//     has native bf16 (cpu_native_bf16()). oneDNN 2.6 has no bf16 matmul at all below AVX-512
+//     (AVX2-only CPUs), and on AVX-512 without bf16 units it emulates them.
 //   - emulated: the same bf16 values held as float32 (exact), multiplied by the float32 GEMM
 //     of the table (gemm.h). A product of two bf16 numbers (8-bit significands) is exact in
 //     float32, so this differs from the native units only in the order of the float32 sums:
@@ -23,9 +23,12 @@ namespace haptic::ref {
 enum class Bf16Gemm { OneDnn, Emulated };
 const char* bf16_gemm_name(Bf16Gemm g);  // "onednn", "emulated"
 
-// The rule alone: `forced` is HAPTIC_BF16_GEMM (null when unset or "auto"); an unknown name
-// throws InputError.
-Bf16Gemm choose_bf16_gemm(const char* forced, CpuBf16 native);
+// The rule alone: `forced` is HAPTIC_BF16_GEMM (null when unset or "auto"), `onednn_ok` whether
+// oneDNN runs bf16 matmuls here; an unknown name, or onednn forced where it cannot, throws
+// InputError.
+Bf16Gemm choose_bf16_gemm(const char* forced, CpuBf16 native, bool onednn_ok);
+// Whether this oneDNN creates a bf16 matmul on this CPU (tried once).
+bool onednn_bf16_supported();
 // The way in use, chosen on first use.
 Bf16Gemm bf16_gemm();
 

@@ -71,6 +71,19 @@ Bf16Weight::Packed* onednn_pack_bf16(const float* W, int N, int K, int m_hint) {
   return p;
 }
 
+bool onednn_bf16_supported() {
+  static const bool ok = [] {
+    try {
+      const md src({8, 32}, kBf16, dnnl::memory::format_tag::ab), dst({8, 16}, kF32, dnnl::memory::format_tag::ab);
+      dnnl::matmul::primitive_desc(dnnl::matmul::desc(src, plain_weights(16, 32), dst), engine());
+      return true;
+    } catch (const dnnl::error&) {
+      return false;
+    }
+  }();
+  return ok;
+}
+
 size_t onednn_packed_bytes(const Bf16Weight::Packed& p) { return p.desc.get_size(); }
 
 void onednn_gemm_bf16(const Bf16Weight::Packed& p, const float* X, int ldx, float* Y, int ldy, int M,
