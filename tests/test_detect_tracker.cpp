@@ -87,6 +87,7 @@ std::array<float, 42> hand_shape() {
 class FakeModels : public HandModels {
  public:
   int palm_calls = 0, landmark_calls = 0;
+  float palm_scale = 1.f;  // palm boxes this many times their usual size (a poor palm fit)
   std::vector<int> landmark_batch;  // crops per landmarks() call
 
   std::vector<PalmRaw> palm(std::span<const float> images, int n) override {
@@ -102,7 +103,7 @@ class FakeModels : public HandModels {
         if (b.count < 20) continue;
         // A palm box 0.6 sides wide, 0.44 sides below the centre: its ROI (2.6 boxes, shifted half
         // a box up) then matches the one the landmark fake's hand gives, as real palms and hands do.
-        const float s = 0.6f * (b.x2 - b.x1);
+        const float s = 0.6f * (b.x2 - b.x1) * palm_scale;
         const float cx = (b.x1 + b.x2) / 2, cy = (b.y1 + b.y2) / 2 + 0.44f * (b.x2 - b.x1);
         const int gx = std::min(23, int(cx / 8)), gy = std::min(23, int(cy / 8));
         const int a = (gy * 24 + gx) * 2;
@@ -305,12 +306,14 @@ TEST(HandSides, EveryTrackIsWrittenAndSeparateTracksShareASide) {
     TrackedHand h;
     h.track_id = id;
     h.landmarks.handedness = handed;
+    h.landmarks.presence = 1.f;  // the side evidence weighs by presence (palm score unknown: 1)
     h.box = {0, 0, 10, 10};
     return h;
   };
   // Ids 0, 1, 3 and 4 at once (0, 1, 3 vote right, 4 left), then 2 (right) alone later. Settled
-  // by |vote|: 0 (0.9) right; 1 (0.6) loses right to 0 and takes left; 4 (0.4) finds both
-  // taken: left_1, its voted side's next track; 3 (0.2) likewise right_1.
+  // by strength (weights |2h-1|: 0: 2 x 0.9, 1: 2 x 0.6, 2: 0.8, 4: 0.8, 3: 0.4): 0 right; 1
+  // loses right to 0 and takes left; 4 finds both taken: left_1, its voted side's next track;
+  // 3 likewise right_1.
   std::vector<FrameHands> frames(3);
   frames[0].hands = {hand(0, 0.95f), hand(1, 0.8f), hand(3, 0.7f), hand(4, 0.1f)};
   frames[1].hands = {hand(0, 0.95f), hand(1, 0.8f)};
@@ -475,4 +478,163 @@ TEST(DetectVideo, FolderOfFramesToBoxesKeypointsAndVideo) {
   EXPECT_TRUE(r.sides.empty());
   EXPECT_TRUE(std::filesystem::exists(dir / "out2/boxes.json"));
   EXPECT_FALSE(std::filesystem::exists(dir / "out2/detect.mp4"));
+}
+
+namespace {
+
+// A track's frames from handedness values (presence and palm score as given).
+std::vector<FrameHands> one_track(const std::vector<float>& handedness, float presence = 0.95f, float palm = 0.9f) {
+  std::vector<FrameHands> frames(handedness.size());
+  for (size_t t = 0; t < handedness.size(); ++t) {
+    TrackedHand h;
+    h.track_id = 0;
+    h.landmarks.handedness = handedness[t];
+    h.landmarks.presence = presence;
+    h.palm_score = palm;
+    h.box = {0, 0, 10, 10};
+    frames[t].hands = {h};
+  }
+  return frames;
+}
+
+}  // namespace
+
+TEST(HandSides, FrameWeightIsConfidenceTimesPresenceAndPalm) {
+  EXPECT_DOUBLE_EQ(side_weight(0.5, 1, 1), 0);
+  EXPECT_DOUBLE_EQ(side_weight(1.0, 1, 1), 1);
+  EXPECT_NEAR(side_weight(0.1, 0.8, 0.5), 0.8 * 0.8 * 0.5, 1e-12);
+  EXPECT_NEAR(side_weight(0.9, 0.8, 0), 0.8 * 0.8, 1e-12);  // no palm score known: 1
+  EXPECT_DOUBLE_EQ(side_weight(std::nan(""), 1, 1), 0);
+}
+
+// The issue's EPIC-KITCHENS P28_101_4 pattern: the model says right at 0.97-0.76 on the track's
+// first five frames, then weakly left for a long time. Every frame alike (the old rule) ends
+// left; the side decided early stays right, since weak contrary frames are no evidence.
+TEST(HandSides, DecidedEarlyAndKeptAgainstWeakContraryFrames) {
+  std::vector<float> h = {0.97f, 0.93f, 0.88f, 0.82f, 0.76f};
+  h.insert(h.end(), 60, 0.3f);
+  const auto s = assign_sides(one_track(h));
+  const TrackSide& t = s.at(0);
+  EXPECT_FALSE(t.left);
+  EXPECT_EQ(t.decided_at, 1);  // 0.94 and 0.86 times 0.855: 1.54 >= kSideDecide
+  EXPECT_EQ(t.revisions, 0);
+  EXPECT_LT(t.vote, 0);  // the whole track's weighted sum says left
+  EXPECT_EQ(t.frames, 65);
+}
+
+TEST(HandSides, RevisedOnStrongSustainedEvidence) {
+  // Three frames at 0.85 (w 0.6: decided right at the third), then confidently left (0.05,
+  // w 0.77): the CUSUM reaches kSideRevise at the eighth such frame.
+  std::vector<float> h(3, 0.85f);
+  h.insert(h.end(), 7, 0.05f);
+  auto s = assign_sides(one_track(h));
+  EXPECT_FALSE(s.at(0).left);
+  EXPECT_EQ(s.at(0).decided_at, 2);
+  EXPECT_EQ(s.at(0).revisions, 0);  // 7 x 0.77 = 5.4 < 6
+  h.push_back(0.05f);
+  s = assign_sides(one_track(h));
+  EXPECT_TRUE(s.at(0).left);
+  EXPECT_EQ(s.at(0).revisions, 1);
+  // The causal vote says when: at the eighth contrary frame, not before.
+  SideVote v;
+  for (size_t t = 0; t < h.size(); ++t) {
+    v.add(h[t], side_weight(h[t], 0.95, 0.9));
+    EXPECT_EQ(v.decided(), t >= 2) << t;
+    EXPECT_EQ(v.left(), t >= 10) << t;
+  }
+}
+
+TEST(HandSides, TransientConfidentFlipsDoNotRevise) {
+  // Right, then ten times: three frames confidently left (occlusion, blur), five right.
+  std::vector<float> h(4, 0.9f);
+  for (int k = 0; k < 10; ++k) {
+    h.insert(h.end(), 3, 0.03f);
+    h.insert(h.end(), 5, 0.9f);
+  }
+  const auto s = assign_sides(one_track(h));
+  EXPECT_FALSE(s.at(0).left);
+  EXPECT_EQ(s.at(0).revisions, 0);
+}
+
+TEST(HandSides, WeakDetectionsWeighLess) {
+  // Four frames left from a doubtful detection (presence 0.6, palm 0.55), two right from a sure
+  // one: by the handedness alone left (4 x -0.4 + 2 x 0.3 < 0), weighted right.
+  auto frames = one_track({0.1f, 0.1f, 0.1f, 0.1f}, 0.6f, 0.55f);
+  for (auto& f : one_track({0.8f, 0.8f}, 0.98f, 0.98f)) frames.push_back(f);
+  const auto s = assign_sides(frames);
+  EXPECT_FALSE(s.at(0).left);
+  EXPECT_GT(s.at(0).vote, 0);
+  EXPECT_EQ(s.at(0).decided_at, -1);  // never sure enough: the sum's sign at the end
+}
+
+// The issue's frame 8: palm detection runs beside a tracked hand (one hand of two allowed), its
+// ROI differs enough from the tracked one to survive the association (IoU <= 0.5), and both
+// crops find the same hand. Merged: one hand, the tracked id; never a one-frame track.
+TEST(HandTracker, DuplicateOfATrackedHandIsMergedNotANewTrack) {
+  for (const bool merge : {true, false}) {
+    FakeModels m;
+    TrackerOptions opt;
+    if (!merge) opt.merge_iou = 2.f;  // off: MediaPipe's legacy graph
+    HandTracker tr(m, opt);
+    std::vector<FrameHands> frames;
+    auto step = [&](float x) { frames.push_back(tr.process(frame_of({{x, 120, 40, kRed}}))); };
+    step(100);
+    ASSERT_EQ(frames[0].hands.size(), 1u);
+    const int id = frames[0].hands[0].track_id;
+    m.palm_scale = 1.8f;  // the palm ROI is 1.8x the size: IoU ~0.3 with the tracked one
+    step(102);
+    m.palm_scale = 1.f;
+    for (int t = 2; t < 8; ++t) step(100.f + 2 * t);
+    const FrameHands& f1 = frames[1];
+    ASSERT_TRUE(f1.palm_ran);
+    if (merge) {
+      ASSERT_EQ(f1.hands.size(), 1u);
+      EXPECT_EQ(f1.hands[0].track_id, id);
+      EXPECT_FALSE(f1.hands[0].from_palm);
+      ASSERT_EQ(f1.merged.size(), 1u);
+      EXPECT_EQ(f1.merged[0].kept_track, id);
+      EXPECT_EQ(f1.merged[0].dropped_track, -1);  // the new hand from the palm
+      EXPECT_GT(f1.merged[0].iou, 0.8f);
+    } else {
+      EXPECT_EQ(f1.hands.size(), 2u);  // what the issue saw
+    }
+    const auto sides = assign_sides(frames);
+    const auto tracks = side_tracks(frames, sides);
+    if (merge) {
+      EXPECT_EQ(sides.size(), 1u);
+      ASSERT_EQ(tracks.size(), 1u);
+      EXPECT_EQ(tracks[0].id, "right");
+      for (size_t t = 0; t < frames.size(); ++t) EXPECT_EQ(tracks[0].track_ids[t], id) << t;
+    } else {
+      // The duplicate's track lasts one frame (the tracked ROIs merge in the association
+      // next frame) and takes the other side.
+      ASSERT_EQ(tracks.size(), 2u);
+      int n = 0;
+      for (const auto& b : tracks[1].boxes) n += b.has_value();
+      EXPECT_EQ(n, 1);
+    }
+  }
+}
+
+// Two distinct hands side by side are never merged, even close: their boxes overlap little.
+TEST(HandTracker, DistinctHandsCloseTogetherAreKept) {
+  FakeModels m;
+  HandTracker tr(m);
+  const FrameHands f = tr.process(frame_of({{130, 120, 40, kRed}, {185, 120, 40, kBlue}}));
+  EXPECT_EQ(f.hands.size(), 2u);
+  EXPECT_TRUE(f.merged.empty());
+}
+
+TEST(RectAssociation, TrackedRectTakesTheScoreOfThePalmItReplaces) {
+  NormRect a{0.3f, 0.3f, 0.2f, 0.2f, 0.f}, a2{0.31f, 0.3f, 0.2f, 0.2f, 0.5f}, b{0.7f, 0.7f, 0.2f, 0.2f, 0.f};
+  auto out = associate_rects({a, b}, {{a2, 7, 0.6f}, {b, 8, 0.7f}}, 0.5f, {0.9f, 0.8f});
+  ASSERT_EQ(out.size(), 2u);
+  EXPECT_EQ(out[0].track_id, 7);
+  EXPECT_FLOAT_EQ(out[0].palm_score, 0.9f);  // seen again by this frame's detector
+  EXPECT_FLOAT_EQ(out[1].palm_score, 0.8f);
+  out = associate_rects({}, {{a2, 7, 0.6f}});
+  EXPECT_FLOAT_EQ(out[0].palm_score, 0.6f);  // no detection: its track's last
+  out = associate_rects({a}, {}, 0.5f, {0.75f});
+  EXPECT_EQ(out[0].track_id, -1);
+  EXPECT_FLOAT_EQ(out[0].palm_score, 0.75f);
 }

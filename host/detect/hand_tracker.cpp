@@ -31,6 +31,7 @@ FrameHands HandTracker::process(const cv::Mat& rgb, PalmAhead ahead) {
   const int W = rgb.cols, H = rgb.rows;
   FrameHands out;
   std::vector<NormRect> palm_rects;
+  std::vector<float> palm_scores;
   if (wants_palm()) {
     std::vector<PalmRaw> raw;
     Letterbox pad = ahead.pad;
@@ -48,10 +49,12 @@ FrameHands HandTracker::process(const cv::Mat& rgb, PalmAhead ahead) {
     out.palms = palm_detections(ahead.raw ? *ahead.raw : raw[0], pad, po);
     out.palm_ran = true;
     // ClipDetectionVectorSizeCalculator: the first num_hands, which NMS ordered best first.
-    for (size_t i = 0; i < out.palms.size() && static_cast<int>(i) < opt_.max_hands; ++i)
+    for (size_t i = 0; i < out.palms.size() && static_cast<int>(i) < opt_.max_hands; ++i) {
       palm_rects.push_back(palm_to_rect(out.palms[i], W, H));
+      palm_scores.push_back(out.palms[i].score);
+    }
   }
-  std::vector<TrackedRect> rects = associate_rects(palm_rects, prev_, 0.5f);
+  std::vector<TrackedRect> rects = associate_rects(palm_rects, prev_, 0.5f, palm_scores);
   // A degenerate ROI (a palm box of no size, or landmarks a broken backend made NaN) has no
   // crop; MediaPipe would warp garbage from it, we drop it.
   std::erase_if(rects, [](const TrackedRect& r) { return !usable(r.rect); });
@@ -76,6 +79,7 @@ FrameHands HandTracker::process(const cv::Mat& rgb, PalmAhead ahead) {
     h.track_id = rects[i].track_id;
     h.from_palm = rects[i].track_id < 0;
     h.roi = rects[i].rect;
+    h.palm_score = rects[i].palm_score;
     h.next_roi = landmarks_to_rect(h.landmarks.norm, W, H);
     h.box = {INFINITY, INFINITY, -INFINITY, -INFINITY};
     for (int k = 0; k < kLandmarks; ++k) {
@@ -87,18 +91,53 @@ FrameHands HandTracker::process(const cv::Mat& rgb, PalmAhead ahead) {
     }
     out.hands.push_back(h);
   }
+  merge_duplicates(out);
   assign_new_ids(out.hands);
   prev_.clear();
   for (const TrackedHand& h : out.hands)
-    if (usable(h.next_roi)) prev_.push_back({h.next_roi, h.track_id});
+    if (usable(h.next_roi)) prev_.push_back({h.next_roi, h.track_id, h.palm_score});
   ++frame_;
   return out;
+}
+
+void HandTracker::merge_duplicates(FrameHands& out) {
+  std::vector<TrackedHand>& hands = out.hands;
+  if (hands.size() < 2) return;
+  auto frames_of = [&](const TrackedHand& h) { return h.track_id >= 0 ? seen_[h.track_id].frames : 0; };
+  // Preference: the longer-lived track (a new hand from a palm has 0 frames), then presence,
+  // then the association's order.
+  std::vector<size_t> order(hands.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+    const int fa = frames_of(hands[a]), fb = frames_of(hands[b]);
+    if (fa != fb) return fa > fb;
+    return hands[a].landmarks.presence > hands[b].landmarks.presence;
+  });
+  std::vector<bool> keep(hands.size(), false);
+  std::vector<size_t> kept;
+  for (size_t i : order) {
+    bool dup = false;
+    for (size_t k : kept) {
+      const float iou = box_iou(hands[i].box, hands[k].box);
+      if (iou > opt_.merge_iou) {
+        out.merged.push_back({hands[k].track_id, hands[i].track_id, iou});
+        dup = true;
+        break;
+      }
+    }
+    if (!dup) keep[i] = true, kept.push_back(i);
+  }
+  if (kept.size() == hands.size()) return;
+  std::vector<TrackedHand> rest;
+  for (size_t i = 0; i < hands.size(); ++i)
+    if (keep[i]) rest.push_back(std::move(hands[i]));
+  hands = std::move(rest);
 }
 
 void HandTracker::assign_new_ids(std::vector<TrackedHand>& hands) {
   // The hands tracked into this frame are seen now; every other known id may be re-found.
   for (const TrackedHand& h : hands)
-    if (h.track_id >= 0) seen_[h.track_id] = {h.track_id, frame_, h.box};
+    if (h.track_id >= 0) seen_[h.track_id] = {h.track_id, frame_, h.box, seen_[h.track_id].frames + 1};
   std::vector<std::tuple<float, size_t, int>> pairs;  // distance, hand, lost id
   for (size_t i = 0; i < hands.size(); ++i) {
     if (hands[i].track_id >= 0) continue;
@@ -115,12 +154,12 @@ void HandTracker::assign_new_ids(std::vector<TrackedHand>& hands) {
   for (const auto& [d, i, id] : pairs) {
     if (hands[i].track_id >= 0 || seen_[id].last_frame == frame_) continue;
     hands[i].track_id = id;
-    seen_[id] = {id, frame_, hands[i].box};
+    seen_[id] = {id, frame_, hands[i].box, seen_[id].frames + 1};
   }
   for (TrackedHand& h : hands)
     if (h.track_id < 0) {
       h.track_id = next_id_++;
-      seen_.push_back({h.track_id, frame_, h.box});
+      seen_.push_back({h.track_id, frame_, h.box, 1});
     }
 }
 
