@@ -8,6 +8,9 @@
   step; tracking carries that forward (measured: 0.06-1.1 px on a 170 px hand over 8 frames);
 - palm passes batched ahead (`--palm-batch 4`) give the same landmarks as single calls;
 - MediaPipe's two-hands photo: two tracks, one per side, within hands_test.py's 20 px;
+- the known sides of tests/data/hands/expected_sides.json (the ASL video, and its mirror image
+  made here: a left hand): each clip gives exactly its sides, every frame in its one track, and
+  no more tracker ids than it has hands (a duplicate of a hand would be a one-frame track);
 - the files: boxes.json as `haptic run` reads it, keypoints.json as `haptic refine` reads it,
   detect.mp4 with every frame (none with --no-videos);
 - an --out that is a file or empty: refused before anything is loaded;
@@ -124,6 +127,34 @@ def main():
         # Each expected hand against the nearer of ours (upstream lists them in its own order).
         errs = [min(float(np.nanmax(np.abs(g - e))) for g in got) for e in exp_hands]
         check(max(errs) <= 20, f"both hands within hands_test.py's 20 px ({[round(e, 1) for e in errs]})")
+
+        # Known sides (issue 26.4): expected_sides.json, with the mirrored clips made here.
+        for clip in json.load(open(os.path.join(DATA, "expected_sides.json")))["clips"]:
+            name = clip["file"] + (" mirrored" if clip["mirrored"] else "")
+            src = os.path.join(tmp, "sides_" + name.replace(" ", "_").replace(".", "_"))
+            os.makedirs(src)
+            path = os.path.join(DATA, clip["file"])
+            if path.endswith(".mp4"):
+                cap, frames = cv2.VideoCapture(path), []
+                while True:
+                    ok, f = cap.read()
+                    if not ok:
+                        break
+                    frames.append(f)
+            else:
+                frames = [cv2.imread(path)]
+            for i, f in enumerate(frames):
+                cv2.imwrite(os.path.join(src, f"{i:04d}.png"), cv2.flip(f, 1) if clip["mirrored"] else f)
+            o = src + "_out"
+            r = run([binary, "detect", "--video", src, "--out", o, "--backend", "cpu", "--no-videos", "--quiet"])
+            check(r.returncode == 0, f"detect on {name} runs ({r.stderr.strip()[-300:]})")
+            tracks = json.load(open(os.path.join(o, "boxes.json")))["tracks"] if r.returncode == 0 else []
+            got = sorted(t["side"] for t in tracks)
+            check(got == sorted(clip["sides"]), f"{name}: sides {got}, expected {sorted(clip['sides'])}")
+            full = all(sum(b is not None for b in t["boxes"]) == clip["frames"] for t in tracks)
+            check(full, f"{name}: each hand in its one track in all {clip['frames']} frames")
+            said = f"in {clip['tracker_tracks']} tracks"
+            check(said in r.stdout, f"{name}: {clip['tracker_tracks']} tracker id(s), no duplicate track ({r.stdout.splitlines()[:1]})")
 
         # An unusable --out is refused before any model is loaded.
         afile = os.path.join(tmp, "a_file")
