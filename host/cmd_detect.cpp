@@ -29,8 +29,9 @@ const char* kFooter = R"(Outputs in --out:
 Tracking follows MediaPipe Hands on video: palm detection only while fewer than --max-hands
 hands are tracked, landmarks on every tracked region. A hand lost for up to 15 frames and found
 again within one hand size keeps its track id. Sides come from the landmark model's handedness,
-voted over each track's frames; two tracks in one frame never share a side (the more confident
-keeps it), and a third hand at once keeps its side in the next free output track of that side
+each frame weighted by its confidence, presence and palm score, decided early and revised only
+on strong contrary evidence (docs/hand_tracking.md); two hands overlapping at IoU > 0.5 are one
+hand; two tracks in one frame never share a side (the more confident keeps it), and a third hand at once keeps its side in the next free output track of that side
 (right_1, left_1, ...), so every track is written. The models: palm_detection_<model>.tflite and
 hand_landmark_<model>.tflite in --detector-models, else $HAPTIC_MODELS, else
 ~/.cache/haptic-vk/models (`haptic models fetch`).
