@@ -13,7 +13,8 @@ import subprocess
 import sys
 import tempfile
 import time
-import zipfile
+
+from batch_outputs import compared_files, differing
 
 HAPTIC = os.environ.get("HAPTIC_BIN")
 failures = []
@@ -22,7 +23,6 @@ failures = []
 # gives the same bits whatever the grouping; the cpu backend only run to run (a clip batched with
 # others is a product over more rows, summed differently), so every byte comparison here runs on
 # Vulkan (lavapipe on this machine).
-COMPARED = (".npz", ".json", ".glb")
 FRAMES = 4  # one window of 4 frames a video (--window 4): the least device time per video
 
 
@@ -36,27 +36,10 @@ def run(args, timeout=600):
     return subprocess.run([HAPTIC] + args, capture_output=True, text=True, timeout=timeout)
 
 
-def output_files(d):
-    return sorted(f for f in os.listdir(d) if f.endswith(COMPARED) and f != "summary.json")
-
-
-def read(p):
-    with open(p, "rb") as f:
-        return f.read()
-
-
-def content(p):
-    """The bytes of a file; for an npz, of each array member (the zip stamps its write time)."""
-    if p.endswith(".npz"):
-        with zipfile.ZipFile(p) as z:
-            return [(n, z.read(n)) for n in sorted(z.namelist())]
-    return read(p)
-
-
 def same_outputs(a, b, what):
-    fa, fb = output_files(a), output_files(b)
+    fa, fb = compared_files(a, top_only=True), compared_files(b, top_only=True)
     check(fa == fb and len(fa) >= 3, f"{what}: same files ({fa} vs {fb})")
-    diff = [f for f in fa if f in fb and content(os.path.join(a, f)) != content(os.path.join(b, f))]
+    diff = differing(a, b, [f for f in fa if f in fb])
     check(not diff, f"{what}: byte for byte {'(differ: ' + ', '.join(diff) + ')' if diff else ''}")
 
 
@@ -169,7 +152,7 @@ def body(tmp):
     run_summary = json.load(open(os.path.join(tmp, "demo1", "summary.json")))
     vid_summary = json.load(open(os.path.join(A, "demo_input", "summary.json")))
     check(set(vid_summary) == set(run_summary) - {"demo"}, "per-video summary.json has haptic run's keys")
-    track_json = [f for f in output_files(os.path.join(A, "three")) if f.endswith(".json")][0]
+    track_json = [f for f in compared_files(os.path.join(A, "three"), top_only=True) if f.endswith(".json")][0]
     t = json.load(open(os.path.join(A, "three", track_json)))
     check(abs(t["intrinsics"]["fx"] - 300) < 1e-6 and abs(t["intrinsics"]["cy"] - 48) < 1e-6,
           f"the manifest's intrinsics reach the outputs: {t['intrinsics']}")

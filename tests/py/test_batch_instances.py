@@ -17,11 +17,11 @@ import subprocess
 import sys
 import tempfile
 import time
-import zipfile
+
+from batch_outputs import compared_files, differing
 
 HAPTIC = os.environ.get("HAPTIC_BIN")
 failures = []
-COMPARED = (".npz", ".json", ".glb")
 FRAMES = 8
 
 
@@ -35,31 +35,10 @@ def run(args, timeout=600):
     return subprocess.run([HAPTIC] + args, capture_output=True, text=True, timeout=timeout)
 
 
-def content(p):
-    """The bytes of a file; for an npz, of each member (the zip stamps its write time)."""
-    if p.endswith(".npz"):
-        with zipfile.ZipFile(p) as z:
-            return [(n, z.read(n)) for n in sorted(z.namelist())]
-    with open(p, "rb") as f:
-        return f.read()
-
-
-def compared_files(d, top_only=False):
-    out = []
-    for root, dirs, files in os.walk(d):
-        if top_only:
-            dirs.clear()
-        for f in files:
-            rel = os.path.relpath(os.path.join(root, f), d)
-            if rel.endswith(COMPARED) and rel != "summary.json":
-                out.append(rel)
-    return sorted(out)
-
-
 def same_outputs(a, b, what, top_only=False):
     fa, fb = compared_files(a, top_only), compared_files(b, top_only)
     check(fa == fb and len(fa) >= 3, f"{what}: same files ({len(fa)} vs {len(fb)})")
-    diff = [f for f in fa if f in fb and content(os.path.join(a, f)) != content(os.path.join(b, f))]
+    diff = differing(a, b, [f for f in fa if f in fb])
     check(not diff, f"{what}: bit for bit{' (differ: ' + ', '.join(diff) + ')' if diff else ''}")
 
 

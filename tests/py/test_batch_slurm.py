@@ -20,13 +20,13 @@ import subprocess
 import sys
 import tempfile
 import time
-import zipfile
+
+from batch_outputs import compared_files, differing
 
 HAPTIC = os.environ.get("HAPTIC_BIN")
 SRC = os.environ.get("HAPTIC_SOURCE", os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
 PY = sys.executable
 failures = []
-COMPARED = (".npz", ".json", ".glb")
 SHARDS = 3
 
 
@@ -47,24 +47,6 @@ def cannot_run(why):
 
 def sh(args, **kw):
     return subprocess.run(args, capture_output=True, text=True, timeout=kw.pop("timeout", 120), **kw)
-
-
-def content(p):
-    if p.endswith(".npz"):
-        with zipfile.ZipFile(p) as z:
-            return [(n, z.read(n)) for n in sorted(z.namelist())]
-    with open(p, "rb") as f:
-        return f.read()
-
-
-def compared_files(d):
-    out = []
-    for root, _, files in os.walk(d):
-        for f in files:
-            rel = os.path.relpath(os.path.join(root, f), d)
-            if rel.endswith(COMPARED) and rel != "summary.json":
-                out.append(rel)
-    return sorted(out)
 
 
 def doc_blocks():
@@ -160,7 +142,7 @@ def compare(tmp, names):
         a, b = os.path.join(res, n), os.path.join(ref, n)
         fa, fb = compared_files(a) if os.path.isdir(a) else [], compared_files(b) if os.path.isdir(b) else []
         check(fa == fb and len(fa) >= 3, f"{n}: the same files as one plain batch ({len(fa)} vs {len(fb)})")
-        diff = [f for f in fa if f in fb and content(os.path.join(a, f)) != content(os.path.join(b, f))]
+        diff = differing(a, b, [f for f in fa if f in fb])
         check(not diff, f"{n}: bit for bit{' (differ: ' + ', '.join(diff) + ')' if diff else ''}")
     check(os.path.isfile(os.path.join(res, "hand", "inputs", "boxes.json")), "the video without boxes kept its detection")
     left = sorted(n for n in os.listdir(res) if n.startswith(".") or ".tmp" in n or "probe" in n)
